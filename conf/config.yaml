@@ -15,9 +15,34 @@ defaults:
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment}_${solver.name}
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment}_${solver.name}_${run_uid:}
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment}
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment}_${run_uid:}
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  help:
+    app_name: dynobs
+    header: |
+      dynobs: dynamic observers of noise amplifiers (Guzmán Iñigo, Sipp & Schmid, JFM 2014).
+      Runs one task of the paper per call and leaves metrics.json, run.rrd, figures and a
+      row of the results table in its run directory.
+    footer: |
+      Commands:
+        python -m dynobs.run                                  §4 on the boundary layer (paper grid)
+        python -m dynobs.run solver=ginzburg_landau           the built-in amplifier, ~10 s
+        python -m dynobs.run experiment=stability             §2.2, Figures 2-3
+        python -m dynobs.run experiment=verify_solver         the solver against stability theory
+        python -m dynobs.run -m +sweep=fig10_nsnap            Figure 10(a) (also +sweep=fig10_k)
+        python -m dynobs.run --cfg job                        print the composed config
+        python -m dynobs.sweep <sweep dir>                    aggregate a sweep by hand
+        rerun <run dir>/run.rrd                               open a recording
+      Every key is typed: an unknown key or a bad value fails before any work, naming the key.
+    template: |
+      ${hydra.help.header}
+      == Config groups (choose one of each, e.g. solver=ginzburg_landau) ==
+      $APP_CONFIG_GROUPS
+      == Keys (override any, e.g. pod.k=50 ident.n_snap=1500) ==
+      $CONFIG
+
+      ${hydra.help.footer}

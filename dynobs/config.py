@@ -1,80 +1,39 @@
-"""Structured-config schemas of the Hydra app, registered in Hydra's ConfigStore.
+"""The run schema, composed from each stage's own ``*Config``, and the plan of a run.
 
-Every YAML file of ``conf/`` starts from one of these schemas, so a wrong type
-or an unknown key fails when the config is composed, naming the key. Each
-stage keeps its own ``*Config`` next to its code (``dynobs.pod.PODConfig``,
-``dynobs.ident.IdentConfig``, the solvers' ``Config``); the run-level groups
-are defined here.
+Every YAML file of ``conf/`` starts from :class:`RunConfig` (registered in Hydra's
+ConfigStore by :func:`register_configs`), so a wrong type or an unknown key fails when
+the config is composed, naming the key; :func:`check_known_keys` also catches keys
+added with ``+``/``++``. Each stage validates its own config; :func:`make_plan` checks
+the stages against each other and returns a frozen :class:`Plan` of sample counts and
+indices, before any simulation.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
-
+from .control import ControlConfig
+from .data.config import DataConfig
 from .ident import IdentConfig
 from .pod import PODConfig
-from .solver import SOLVERS
-from .stability import StabilityConfig
+from .solver.base import REGISTRY, get_solver
+from .stability.config import StabilityConfig, VerifyConfig
+from .tracking.config import TrackingConfig
+from .validation import ValidationConfig
 
-
-@dataclass
-class DataConfig:
-    """``data.*``: the learning and testing runs (two noise seeds)."""
-
-    learn_duration: float = 45000.0  #: learning run; Fig. 10 needs t0 + 9 dt_section + 6000 dt = 37000
-    test_duration: float = 12000.0  #: time units of the testing run
-    seed_learn: int = 1
-    seed_test: int = 2
-    cache_dir: str = "outputs/cache"  #: relative paths are taken from the directory dynobs was started in
-
-
-@dataclass
-class ValidationConfig:
-    """``validation.*``: the testing run (§4.5)."""
-
-    t_start: float = 2000.0  #: the observer starts from Y_e = 0 here
-    window: list[float] = field(default_factory=lambda: [4000.0, 10000.0])  #: FIT (Eq. 4.9) window
-    fields_at: list[float] = field(default_factory=lambda: [3000.0, 4000.0])  #: reconstructed fields
-    transient_window: float = 250.0  #: moving-average length for the transient estimate
-
-
-@dataclass
-class ControlConfig:
-    """``control.*``: §6 (LQR on A~_w); ``method: none`` skips it."""
-
-    method: str = "none"
-
-
-@dataclass
-class VerifyConfig:
-    """``verify.*``: the solver-verification experiment (issue 3)."""
-
-    grid: str = "quick"  #: preset verified (its next finer preset is the convergence reference)
-    frequencies: list[float] = field(default_factory=lambda: [0.05, 0.04, 0.065])
-    skip: list[str] = field(default_factory=list)  #: any of ts, packet, reflection, grid, eigen
-
-
-@dataclass
-class TrackingConfig:
-    """``tracking.*``: what every run leaves behind."""
-
-    rerun: bool = True  #: write run.rrd
-    field_stride: list[int] = field(default_factory=lambda: [1, 2])  #: subsampling (y, x) of logged fields
-    n_mode_images: int = 4  #: POD modes logged as images
-    series_stride: int = 1  #: subsampling of logged time series
-    results_table: str = "outputs/results"  #: results.parquet / results.csv collecting a row per run
-    figures: bool = True  #: PNG figures in the run directory
+#: the tasks ``python -m dynobs.run task=...`` can run (see :data:`dynobs.run.TASKS`)
+TASK_NAMES = ("observer", "stability", "verify_solver")
 
 
 @dataclass
 class RunConfig:
-    """The whole run: one group per stage."""
+    """The whole run: one group per stage, the task and the experiment's name."""
 
-    solver: Any = MISSING
+    solver: Any = None
     pod: PODConfig = field(default_factory=PODConfig)
     ident: IdentConfig = field(default_factory=IdentConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
@@ -84,13 +43,157 @@ class RunConfig:
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
-    stage: str = "observer"  #: observer | stability | verify_solver
+    task: str = "observer"  #: which task runs: observer | stability | verify_solver
     progress: bool = True  #: progress bars on long work
 
 
 def register_configs() -> None:
-    """Register the schemas (idempotent)."""
+    """Register the schemas in Hydra's ConfigStore (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
-    for name, module in SOLVERS.items():
-        cs.store(group="schema/solver", name=name, node=module.Config, package="solver")
+    for name in REGISTRY:
+        cs.store(group="schema/solver", name=name, node=get_solver(name).Config, package="solver")
+
+
+def _schema_fields(obj: Any) -> dict[str, Any] | None:
+    """Field name -> default of a dataclass instance or type, or None if not a dataclass."""
+    if not dataclasses.is_dataclass(obj):
+        return None
+    inst = obj if not isinstance(obj, type) else obj()
+    return {f.name: getattr(inst, f.name) for f in dataclasses.fields(inst)}
+
+
+def check_known_keys(tree: dict[str, Any]) -> None:
+    """Raise ``ValueError`` for a key the schema does not know, whatever its prefix (``+``, ``++``).
+
+    ``tree`` is the composed config as a plain dict. The message names the key and the
+    closest valid one.
+    """
+    solver_name = (tree.get("solver") or {}).get("name")
+    root = _schema_fields(RunConfig)
+    if solver_name in REGISTRY:
+        root["solver"] = get_solver(solver_name).Config()
+
+    def walk(node: dict[str, Any], schema: dict[str, Any], prefix: str) -> None:
+        for key, value in node.items():
+            if key not in schema:
+                close = difflib.get_close_matches(key, list(schema), n=1)
+                hint = f"; did you mean {prefix}{close[0]}?" if close else f"; valid keys: {sorted(schema)}"
+                raise ValueError(f"{prefix}{key} is not a config key{hint}")
+            sub = _schema_fields(schema[key])
+            if sub is not None and isinstance(value, dict):
+                walk(value, sub, f"{prefix}{key}.")
+
+    walk(tree, root, "")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Sample counts and indices of a run, derived and checked once (:func:`make_plan`).
+
+    Attributes
+    ----------
+    dt : float
+        Sampling interval of the data.
+    n_learn, n_test : int
+        Samples of the learning and testing runs.
+    pod_i0, pod_stride : int
+        First POD snapshot and the stride between snapshots, in samples.
+    sec_i0 : int
+        First sample of the learning section.
+    n_snap : int
+        Samples of the learning section.
+    order : int
+        Model order (= pod.k).
+    val_i0 : int
+        Sample at which the observer starts on the testing run.
+    window : (int, int)
+        FIT window [a, b) in samples of the testing run.
+    """
+
+    dt: float
+    n_learn: int
+    n_test: int
+    pod_i0: int
+    pod_stride: int
+    sec_i0: int
+    n_snap: int
+    order: int
+    val_i0: int
+    window: tuple[int, int]
+
+    @property
+    def section(self) -> slice:
+        """Samples of the learning section."""
+        return slice(self.sec_i0, self.sec_i0 + self.n_snap)
+
+
+def _n_samples(duration: float, dt: float) -> int:
+    return int(round(duration / dt)) + 1
+
+
+def _stride(dt_wanted: float, dt: float, key: str) -> int:
+    r = dt_wanted / dt
+    if not math.isfinite(r) or r < 1 - 1e-9 or abs(r - round(r)) > 1e-6:
+        raise ValueError(f"{key}={dt_wanted:g} must be a positive multiple of solver.dt={dt:g}")
+    return int(round(r))
+
+
+def validate_task(cfg: RunConfig) -> None:
+    """Check the task name and the configs every task reads."""
+    if cfg.task not in TASK_NAMES:
+        raise ValueError(f"task={cfg.task!r} is not one of {list(TASK_NAMES)}")
+    cfg.tracking.validate()
+
+
+def make_plan(cfg: RunConfig) -> Plan:
+    """Validate the stages of the observer task and check them against each other.
+
+    Raises ``ValueError`` naming the key to change, before any long work.
+    """
+    solver = get_solver(cfg.solver.name)
+    solver.validate(cfg.solver)
+    for stage in (cfg.data, cfg.pod, cfg.ident, cfg.control):
+        stage.validate()
+    dt = float(cfg.solver.dt)
+    n_learn = _n_samples(cfg.data.learn_duration, dt)
+    n_test = _n_samples(cfg.data.test_duration, dt)
+    t_learn_end = (n_learn - 1) * dt
+    t_test_end = (n_test - 1) * dt
+    p = cfg.pod
+    pod_stride = _stride(p.dt, dt, "pod.dt")
+    t_pod_end = p.t_start + (p.n_snap_pod - 1) * p.dt
+    if t_pod_end > t_learn_end:
+        raise ValueError(
+            f"pod snapshots span t in [{p.t_start:g}, {t_pod_end:g}] but the learning run covers "
+            f"[0, {t_learn_end:g}]; change pod.t_start / pod.n_snap_pod or data.learn_duration"
+        )
+    i = cfg.ident
+    t_init = i.t0 + i.section * i.dt_section
+    t_sec_end = t_init + (i.n_snap - 1) * dt
+    if t_sec_end > t_learn_end:
+        raise ValueError(
+            f"learning section ident.section={i.section} spans t in [{t_init:g}, {t_sec_end:g}] "
+            f"(t0 + section*dt_section, n_snap={i.n_snap} samples) but the learning run covers "
+            f"[0, {t_learn_end:g}]; lower ident.section / ident.n_snap or raise data.learn_duration"
+        )
+    order = p.k if i.order is None else i.order
+    if order != p.k:
+        raise ValueError(
+            f"ident.order={i.order} must equal pod.k={p.k} for the observer in POD coordinates; set ident.order=null"
+        )
+    if i.past_horizon is not None and i.instruments == "past_inputs" and i.past_horizon < order:
+        raise ValueError(
+            f"ident.past_horizon={i.past_horizon} must be >= the model order {order} "
+            "(past-input instruments need p * n_inputs >= order)"
+        )
+    v = cfg.validation
+    v.validate(t_test_end)
+    lo, hi = v.window
+    return Plan(
+        dt=dt, n_learn=n_learn, n_test=n_test, pod_i0=int(round(p.t_start / dt)), pod_stride=pod_stride,
+        sec_i0=int(round(t_init / dt)), n_snap=i.n_snap, order=order, val_i0=int(round(v.t_start / dt)),
+        window=(int(round(lo / dt)), int(round(hi / dt)) + 1),
+    )

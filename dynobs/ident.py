@@ -43,6 +43,7 @@ Verhaegen & Verdult, Filtering and system identification (2007), ch. 9.
 from __future__ import annotations
 
 import logging
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -53,6 +54,8 @@ log = logging.getLogger(__name__)
 
 INSTRUMENTS = ("past_inputs", "past_inputs_outputs")
 STABILIZE = ("none", "reflect", "clip")
+#: identification methods by ``ident.method`` (filled below)
+METHODS: dict = {}
 
 
 @dataclass
@@ -71,6 +74,31 @@ class IdentConfig:
     t0: float = 2500.0
     dt_section: float = 500.0
     estimate_x0: bool = True
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the ``ident.*`` key of an invalid value."""
+        if self.method not in METHODS:
+            raise ValueError(f"ident.method={self.method!r} is not one of {sorted(METHODS)}")
+        if self.instruments not in INSTRUMENTS:
+            raise ValueError(f"ident.instruments={self.instruments!r} is not one of {list(INSTRUMENTS)}")
+        if self.stabilize not in STABILIZE:
+            raise ValueError(f"ident.stabilize={self.stabilize!r} is not one of {list(STABILIZE)}")
+        if self.order is not None and self.order < 1:
+            raise ValueError(f"ident.order={self.order} must be >= 1 (or null for pod.k)")
+        if self.past_horizon is not None and self.past_horizon < 1:
+            raise ValueError(f"ident.past_horizon={self.past_horizon} must be >= 1 (or null: chosen from the data)")
+        if self.future_horizon < 2:
+            raise ValueError(f"ident.future_horizon={self.future_horizon} must be >= 2")
+        if self.instrument_energy is not None and not 0.0 < self.instrument_energy <= 1.0:
+            raise ValueError(f"ident.instrument_energy={self.instrument_energy} must lie in (0, 1] (or null)")
+        if self.n_snap < 10:
+            raise ValueError(f"ident.n_snap={self.n_snap} must be >= 10 samples (the paper uses 2000)")
+        if self.section < 0:
+            raise ValueError(f"ident.section={self.section} must be >= 0")
+        if not (math.isfinite(self.t0) and self.t0 >= 0):
+            raise ValueError(f"ident.t0={self.t0} must be a finite time >= 0")
+        if not (math.isfinite(self.dt_section) and self.dt_section >= 0):
+            raise ValueError(f"ident.dt_section={self.dt_section} must be a finite interval >= 0")
 
 
 @dataclass(frozen=True)
@@ -430,3 +458,6 @@ def _fit_input_matrices_direct(A, C, u, y, feedthrough, estimate_x0):
 
 def spectral_radius(A: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+METHODS["subspace"] = identify

@@ -1,4 +1,15 @@
-"""The dynamic observer (4.3) in POD coordinates, its validation (§4.5) and the oracle.
+"""The dynamic observer of §4.3 of [1], in POD coordinates.
+
+The identified model (A, B, C) of :mod:`dynobs.ident` (state x, input s, output Y)
+becomes the observer
+
+    Y_e(n+1) = A~_s Y_e(n) + L~ s(n),   A~_s = C A C^-1,  L~ = C B       (4.3)
+
+whose state is the POD coefficients themselves. The measurement matrix C~ of
+s(n) = C~ Y(n) (4.4) comes from its definition, C~_exact,i = the sensor functional
+applied to the POD mode Phi_i (4.5), or by least squares on the learning section,
+C~ = [s(1) ... s(m)] [Y(1) ... Y(m)]^+ (4.6); the flow's own evolution matrix is
+A~_w = A~_s + L~ C~ (4.8).
 
 References
 ----------
@@ -11,9 +22,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
-from .ident import StateSpace
+from .ident import StateSpace, spectral_radius
 
 
 @dataclass(frozen=True)
@@ -22,8 +32,16 @@ class Observer:
 
     Attributes
     ----------
-    A_s : (k, k), L : (k, 1), C : (1, k) least-squares C~ (Eq. 4.6),
-    A_w : (k, k), C_exact : (1, k) or None (Eq. 4.5)
+    A_s : (k, k)
+        Observer evolution matrix A~_s.
+    L : (k, 1)
+        Observer gain L~.
+    C : (1, k)
+        C~ by least squares (Eq. 4.6).
+    A_w : (k, k)
+        Evolution matrix of the flow, A~_s + L~ C~ (Eq. 4.8).
+    C_exact : (1, k) or None
+        C~_exact from the sensor functional (Eq. 4.5), where it is known.
     """
 
     A_s: np.ndarray
@@ -31,6 +49,22 @@ class Observer:
     C: np.ndarray
     A_w: np.ndarray
     C_exact: np.ndarray | None = None
+
+    @property
+    def k(self) -> int:
+        return self.A_s.shape[0]
+
+    @property
+    def rho_A_s(self) -> float:
+        return spectral_radius(self.A_s)
+
+    @property
+    def rho_A_w(self) -> float:
+        return spectral_radius(self.A_w)
+
+    def estimate(self, s: np.ndarray, y0: np.ndarray | None = None) -> np.ndarray:
+        """March the observer (4.3) driven by ``s`` (n_time,) from Y_e(0) = y0; (k, n_time)."""
+        return run_observer(self.A_s, self.L, s, y0)
 
 
 def observer_from_model(model: StateSpace) -> tuple[np.ndarray, np.ndarray]:
@@ -49,22 +83,47 @@ def observer_from_model(model: StateSpace) -> tuple[np.ndarray, np.ndarray]:
     return A_s, L
 
 
-def flag_unstable(name: str, rho: float) -> float:
-    """Warn (``RuntimeWarning``) if an identified matrix has spectral radius >= 1; return rho."""
-    if rho >= 1.0:
-        warnings.warn(
-            f"the identified {name} is unstable (spectral radius {rho:.6f} >= 1); "
-            "consider ident.stabilize=reflect or a longer ident.past_horizon",
-            RuntimeWarning,
-            stacklevel=2,
-        )
-    return rho
-
-
 def c_least_squares(s: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """C~ = [s(1)...s(m)] [Y(1)...Y(m)]^+ (Eq. 4.6); s (m,) or (n_s, m), Y (k, m) -> (n_s, k)."""
     s = np.atleast_2d(s)
     return np.linalg.lstsq(Y.T, s.T, rcond=None)[0].T
+
+
+def c_exact(sensor_op: np.ndarray, modes: np.ndarray) -> np.ndarray:
+    """C~_exact,i = sensor functional of Phi_i (Eq. 4.5); sensor_op (n_space,), modes (n_space, k) -> (1, k)."""
+    return (np.asarray(sensor_op) @ modes)[None, :]
+
+
+def build_observer(model: StateSpace, s: np.ndarray, Y: np.ndarray,
+                   C_exact: np.ndarray | None = None) -> Observer:
+    """The observer of an identified model, with C~ (4.6) from the learning data and A~_w (4.8).
+
+    Parameters
+    ----------
+    model : StateSpace
+        Identified from s to Y, order k = number of POD modes.
+    s : (m,) ndarray
+        Input sensor on the learning section.
+    Y : (k, m) ndarray
+        POD coefficients on the learning section.
+    C_exact : (1, k) ndarray, optional
+        C~_exact (4.5), kept for diagnostics.
+    """
+    A_s, L = observer_from_model(model)  # A~_s = C A C^-1, L~ = C B  (§4.3)
+    C = c_least_squares(s, Y)  # Eq. (4.6)
+    A_w = A_s + L @ C  # Eq. (4.8)
+    return Observer(A_s, L, C, A_w, C_exact)
+
+
+def flag_unstable(name: str, rho: float) -> float:
+    """Warn (``RuntimeWarning``) if an identified matrix has spectral radius >= 1; return rho."""
+    if rho >= 1.0:
+        warnings.warn(
+            f"the identified {name} is unstable (spectral radius {rho:.6f} >= 1)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return rho
 
 
 def run_observer(
@@ -84,54 +143,3 @@ def run_observer(
         Ye[:, n] = y
         y = A_s @ y + forcing[:, n]
     return Ye
-
-
-def fit_percent(true: np.ndarray, est: np.ndarray) -> float:
-    """FIT (%) = 100 (1 - ||x - x_e|| / ||x - mean(x)||) (Eq. 4.9)."""
-    true = np.asarray(true, float)
-    est = np.asarray(est, float)
-    return float(100.0 * (1.0 - np.linalg.norm(true - est) / np.linalg.norm(true - true.mean())))
-
-
-def transient_length(
-    t: np.ndarray, E: np.ndarray, E_est: np.ndarray, t_start: float, window: float
-) -> float:
-    """Length of the observer's transient after ``t_start``.
-
-    The local relative error r(t) = MA(|E - E~|) / MA(E), MA a moving average
-    over ``window``, settles to a floor once the observer has forgotten its
-    initial condition; the transient ends when r last exceeds
-    max(3 * floor, 0.1), the floor being the median of r over the second half
-    of the record.
-    """
-    dt = t[1] - t[0]
-    m = max(1, int(round(window / dt)))
-    ker = np.ones(m) / m
-    r = np.convolve(np.abs(E - E_est), ker, mode="same") / np.convolve(E, ker, mode="same")
-    floor = np.median(r[r.size // 2 :])
-    above = np.flatnonzero(r > max(3 * floor, 0.1))
-    if above.size == 0:
-        return 0.0
-    return float(t[min(above[-1] + 1, t.size - 1)] - t_start)
-
-
-def kalman_predictor(
-    A: np.ndarray, B_w: np.ndarray, C: np.ndarray, W: float, G: float
-) -> np.ndarray:
-    """Steady-state Kalman predictor gain L = A P C^T (C P C^T + G)^-1 (Eq. 3.4).
-
-    P solves the discrete algebraic Riccati equation
-    P = A P A^T - A P C^T (C P C^T + G)^-1 C P A^T + B_w W B_w^T (3.4a).
-    """
-    Q = W * (B_w @ B_w.T)
-    R = np.atleast_2d(G) if G > 0 else np.atleast_2d(1e-12 * np.trace(C @ Q @ C.T))
-    P = sla.solve_discrete_are(A.T, C.T, Q, R)
-    return A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-
-
-def run_kalman_predictor(
-    A: np.ndarray, C: np.ndarray, L: np.ndarray, s: np.ndarray, x0: np.ndarray | None = None
-) -> np.ndarray:
-    """March x_e(n+1) = A x_e(n) + L (s(n) - C x_e(n)) (Eq. 3.3); returns (n, n_time)."""
-    A_s = A - L @ C  # the observer's evolution matrix A_s = A_w - L C
-    return run_observer(A_s, L, s, x0)

@@ -1,10 +1,13 @@
-"""The stages of §4 of [1], called in order: the one place where they meet.
+"""The tasks of [1] in paper order: the one place where the stages meet.
 
-data (cached) -> POD (cached per dataset and POD settings) -> identification on
-a learning section -> observer -> validation on the testing run -> artefacts.
+observer (§4):  data (cached) -> POD (§4.2, cached) -> identification on a learning
+                section (§4.4, App. A) -> observer (§4.3) -> validation on the testing
+                run (§4.5) -> diagnostics (§4.6)
+stability (§2.2), verify_solver (§2): local theory, and the solver against it.
 
-All checks that can fail on a bad config run in :func:`check_config`, before
-any simulation.
+Each task takes the typed run config and returns a frozen result; artefacts (figures,
+recordings, report) are made from results by :mod:`dynobs.tracking.artefacts`, so this
+module imports neither matplotlib nor rerun.
 
 References
 ----------
@@ -17,18 +20,21 @@ import dataclasses
 import logging
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from filelock import FileLock
-from tqdm import tqdm
 
 from . import ident as ident_mod
 from . import observer as obs
 from . import pod as pod_mod
-from .data import Dataset, cached_dataset, config_hash
+from . import validation as val
+from .config import Plan, RunConfig, make_plan
+from .data import Dataset, cached_dataset, config_hash, save_npz_atomic
+from .paper import PAPER, STABILITY_KEYS
+from .progress import progress
 from .solver import get_solver
 
 log = logging.getLogger(__name__)
@@ -49,118 +55,19 @@ class StageTimer:
             self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t
 
 
-def _n_samples(duration: float, dt: float) -> int:
-    return int(round(duration / dt)) + 1
+# ---- data ------------------------------------------------------------------------------------------
 
 
-def _stride(dt_wanted: float, dt: float, key: str) -> int:
-    r = dt_wanted / dt
-    if r < 1 - 1e-9 or abs(r - round(r)) > 1e-6:
-        raise ValueError(f"{key}={dt_wanted:g} must be a positive multiple of solver.dt={dt:g}")
-    return int(round(r))
-
-
-def check_config(cfg: Any) -> dict[str, Any]:
-    """Validate the composed config against itself, before any long work.
-
-    Returns the derived sample counts and indices. Raises ``ValueError``
-    naming the offending key.
-    """
-    solver = get_solver(cfg.solver.name)
-    solver.validate(cfg.solver)
-    dt = float(cfg.solver.dt)
-    d: dict[str, Any] = {}
-    d["n_learn"] = _n_samples(cfg.data.learn_duration, dt)
-    d["n_test"] = _n_samples(cfg.data.test_duration, dt)
-    t_learn_end = (d["n_learn"] - 1) * dt
-    t_test_end = (d["n_test"] - 1) * dt
-    # POD snapshots
-    p = cfg.pod
-    d["pod_stride"] = _stride(p.dt, dt, "pod.dt")
-    if p.n_snap_pod < 2:
-        raise ValueError(f"pod.n_snap_pod={p.n_snap_pod} must be >= 2")
-    t_pod_end = p.t_start + (p.n_snap_pod - 1) * p.dt
-    if p.t_start < 0 or t_pod_end > t_learn_end:
-        raise ValueError(
-            f"pod snapshots span t in [{p.t_start:g}, {t_pod_end:g}] but the learning run covers "
-            f"[0, {t_learn_end:g}]; change pod.t_start / pod.n_snap_pod or data.learn_duration"
-        )
-    if not 1 <= p.k <= p.n_snap_pod:
-        raise ValueError(
-            f"pod.k={p.k} must lie in [1, pod.n_snap_pod={p.n_snap_pod}] (k larger than the snapshots available)"
-        )
-    d["pod_i0"] = int(round(p.t_start / dt))
-    # learning section
-    i = cfg.ident
-    if i.method != "subspace":
-        raise ValueError(f"ident.method={i.method!r} is not one of ['subspace']")
-    if i.instruments not in ident_mod.INSTRUMENTS:
-        raise ValueError(f"ident.instruments={i.instruments!r} is not one of {list(ident_mod.INSTRUMENTS)}")
-    if i.stabilize not in ident_mod.STABILIZE:
-        raise ValueError(f"ident.stabilize={i.stabilize!r} is not one of {list(ident_mod.STABILIZE)}")
-    if i.section < 0:
-        raise ValueError(f"ident.section={i.section} must be >= 0")
-    t_init = i.t0 + i.section * i.dt_section
-    t_sec_end = t_init + (i.n_snap - 1) * dt
-    if t_init < 0 or t_sec_end > t_learn_end:
-        raise ValueError(
-            f"learning section ident.section={i.section} spans t in [{t_init:g}, {t_sec_end:g}] "
-            f"(t0 + section*dt_section, n_snap={i.n_snap} samples) but the learning run covers "
-            f"[0, {t_learn_end:g}]; lower ident.section / ident.n_snap or raise data.learn_duration"
-        )
-    d["sec_i0"] = int(round(t_init / dt))
-    order = p.k if i.order is None else i.order
-    if order != p.k:
-        raise ValueError(
-            f"ident.order={i.order} must equal pod.k={p.k} for the observer in POD coordinates; set ident.order=null"
-        )
-    d["order"] = order
-    if i.past_horizon is not None and i.instruments == "past_inputs" and i.past_horizon < order:
-        raise ValueError(
-            f"ident.past_horizon={i.past_horizon} must be >= the model order {order} "
-            "(past-input instruments need p * n_inputs >= order)"
-        )
-    # validation
-    v = cfg.validation
-    lo, hi = (list(v.window) + [None, None])[:2]
-    if lo is None or hi is None or not (v.t_start <= lo < hi <= t_test_end):
-        raise ValueError(
-            f"validation.window={list(v.window)} must satisfy validation.t_start={v.t_start:g} <= lo < hi <= "
-            f"{t_test_end:g} (end of the testing run; raise data.test_duration)"
-        )
-    for tf in v.fields_at:
-        if not 0 <= tf <= t_test_end:
-            raise ValueError(f"validation.fields_at contains {tf:g}, outside the testing run [0, {t_test_end:g}]")
-    d["val_i0"] = int(round(v.t_start / dt))
-    d["win"] = (int(round(lo / dt)), int(round(hi / dt)) + 1)
-    if cfg.control.method != "none":
-        raise ValueError(f"control.method={cfg.control.method!r} is not one of ['none'] (control lands with §6)")
-    return d
-
-
-def input_sensor_x(cfg: Any) -> float | None:
-    """Streamwise position of the input sensor s, whatever the solver calls it."""
-    sv = cfg.solver
-    if hasattr(sv, "x_s"):
-        return float(sv.x_s)
-    if hasattr(sv, "sensor_s"):
-        return float(sv.sensor_s.x)
-    return None
-
-
-def solver_key(cfg: Any, seed: int, n_time: int) -> dict[str, Any]:
+def solver_key(cfg: RunConfig, seed: int, n_time: int) -> dict[str, Any]:
     """What determines a simulated dataset: the solver config, the seed, the length."""
     return {"solver": dataclasses.asdict(cfg.solver), "seed": int(seed), "n_time": int(n_time)}
 
 
-def get_datasets(cfg: Any, derived: dict[str, Any], cache_root: Path) -> tuple[Dataset, Dataset]:
+def get_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
     """Learning and testing datasets, simulated once and cached (content-addressed)."""
     solver = get_solver(cfg.solver.name)
     out = []
-    for role, seed, n in (
-        ("learn", cfg.data.seed_learn, derived["n_learn"]),
-        ("test", cfg.data.seed_test, derived["n_test"]),
-    ):
+    for role, seed, n in (("learn", cfg.data.seed_learn, plan.n_learn), ("test", cfg.data.seed_test, plan.n_test)):
         key = solver_key(cfg, seed, n)
 
         def make(path: Path, seed=seed, n=n) -> None:
@@ -187,18 +94,22 @@ def _check_finite_once(ds: Dataset, *, key: str) -> None:
             pass
 
 
+# ---- POD (§4.2) ---------------------------------------------------------------------------------
+
+
 @dataclass(frozen=True)
 class PODResult:
     """A POD basis with the projected coefficients of both runs (Eq. 4.2a)."""
 
     pod: pod_mod.POD
-    Y_learn: np.ndarray  # (k_stored, n_learn)
-    Y_test: np.ndarray  # (k_stored, n_test)
+    Y_learn: np.ndarray  # (k, n_learn)
+    Y_test: np.ndarray  # (k, n_test)
+
+    def truncate(self, k: int) -> PODResult:
+        return PODResult(self.pod.truncate(k), self.Y_learn[:k], self.Y_test[:k])
 
 
-def get_pod(
-    cfg: Any, derived: dict[str, Any], learn: Dataset, test: Dataset, cache_root: Path
-) -> PODResult:
+def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_root: Path) -> PODResult:
     """POD basis and coefficients, cached per (datasets, POD settings) with up to
     max(pod.k, 100) modes so that jobs varying only k, N_snap or the section reuse them."""
     p = cfg.pod
@@ -217,121 +128,194 @@ def get_pod(
         if f.exists():
             with np.load(f) as z:
                 if z["modes"].shape[1] >= p.k:
-                    res = PODResult(
-                        pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"]
-                    )
-                    return _truncate(res, p.k)
-        idx = derived["pod_i0"] + derived["pod_stride"] * np.arange(p.n_snap_pod)
+                    res = PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"])
+                    return res.truncate(p.k)
+        idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
         X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
-        with tqdm(total=X.shape[0], desc="POD X^T W X", unit="pt", disable=not cfg.progress, leave=False) as bar:
-            basis = pod_mod.compute_pod(X, learn.weights, p.k, n_keep=n_keep, progress=bar.update)
+        with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
+            basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, n_keep=n_keep, progress=bar.update)
         del X
-        Yl = pod_mod.project(basis, learn.snapshots)
+        Yl = pod_mod.project(basis, learn.snapshots)  # Eq. (4.2a)
         Yt = pod_mod.project(basis, test.snapshots)
-        tmp = f.with_name(f.name + ".partial.npz")
-        np.savez(tmp, modes=basis.modes, eigenvalues=basis.eigenvalues, Y_learn=Yl, Y_test=Yt)
-        tmp.replace(f)
-    return _truncate(PODResult(basis, Yl, Yt), p.k)
+        save_npz_atomic(f, modes=basis.modes, eigenvalues=basis.eigenvalues, Y_learn=Yl, Y_test=Yt)
+    return PODResult(basis, Yl, Yt).truncate(p.k)
 
 
-def _truncate(r: PODResult, k: int) -> PODResult:
-    return PODResult(r.pod.truncate(k), r.Y_learn[:k], r.Y_test[:k])
+# ---- the observer task (§4) -------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class ObserverRun:
-    """Everything a run computed, for metrics, figures and the recording."""
+class ObserverResult:
+    """Everything the observer task computed, for metrics, figures and the recording.
 
-    observer: obs.Observer
+    Attributes
+    ----------
+    plan : Plan
+    learn, test : Dataset
+    pod : PODResult
+    model : dynobs.ident.StateSpace
+        The identified model (before it is written in POD coordinates).
+    observer : dynobs.observer.Observer
+    validation : dynobs.validation.Validation
+        The observer on the testing run.
+    sensor_error : dynobs.validation.SensorError
+        Fig. 11 on the learning section.
+    fields : list of (t, true, estimated)
+        Snapshots at ``validation.fields_at`` and their reconstruction (4.2b).
+    metrics : dict
+    """
+
+    plan: Plan
+    learn: Dataset
+    test: Dataset
+    pod: PODResult
     model: ident_mod.StateSpace
-    Y_test: np.ndarray  # (k, n_test) true POD coefficients of the testing run
-    Y_est: np.ndarray  # (k, n_test) observer estimate, NaN before validation.t_start
-    cp_true: np.ndarray
-    cp_est: np.ndarray
-    s_test: np.ndarray
-    t_test: np.ndarray
-    sensor_error: dict  # Fig. 11: modes -> relative error of s vs C~ Y and C~_exact Y
-    metrics: dict
+    observer: obs.Observer
+    validation: val.Validation
+    sensor_error: val.SensorError
+    fields: list = field(default_factory=list)
+    metrics: dict = field(default_factory=dict)
 
 
-def identify_and_validate(
-    cfg: Any, derived: dict[str, Any], learn: Dataset, test: Dataset, pr: PODResult, timer: StageTimer
-) -> ObserverRun:
-    """§4.3–4.5: identification on the learning section, validation on the testing run."""
-    k = cfg.pod.k
-    i0, n = derived["sec_i0"], cfg.ident.n_snap
-    sec = slice(i0, i0 + n)
+def identify_observer(cfg: RunConfig, plan: Plan, learn: Dataset, pr: PODResult) -> tuple[ident_mod.StateSpace, obs.Observer]:
+    """§4.3-4.4: subspace identification from s to Y on the learning section, in POD coordinates."""
+    sec = plan.section
     u = learn.s[None, sec]
     y = pr.Y_learn[:, sec]
+    p = cfg.ident.past_horizon
+    if p is None:  # the estimated delay, within what the learning section can support
+        p_max = ident_mod.max_past_horizon(plan.n_snap, cfg.ident.future_horizon, u.shape[0], y.shape[0])
+        p = max(plan.order, ident_mod.estimate_delay(u, y, max_lag=max(plan.order, p_max)))
+    model = ident_mod.METHODS[cfg.ident.method](
+        u, y, plan.order,
+        past_horizon=p,
+        future_horizon=cfg.ident.future_horizon,
+        instruments=cfg.ident.instruments,
+        stabilize=cfg.ident.stabilize,
+        estimate_x0=cfg.ident.estimate_x0,
+        instrument_energy=cfg.ident.instrument_energy,
+    )
+    C_exact = obs.c_exact(learn.sensor_ops["s"], pr.pod.modes) if "s" in learn.sensor_ops else None  # Eq. (4.5)
+    return model, obs.build_observer(model, learn.s[sec], y, C_exact)
+
+
+def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResult:
+    """§4 of [1]: POD, identification, observer, validation and the §4.6 diagnostics."""
+    plan = make_plan(cfg) if plan is None else plan
+    timer = StageTimer()
+    cache_root = Path(cfg.data.cache_dir)
+    with timer("data"):
+        log.info("datasets (cached under %s)", cache_root / "datasets")
+        learn, test = get_datasets(cfg, plan, cache_root)
+    with timer("pod"):
+        log.info("POD of %d snapshots, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
+        pr = get_pod(cfg, plan, learn, test, cache_root)
+    log.info("identification (order %d) and validation", plan.order)
     with timer("ident"):
-        p = cfg.ident.past_horizon
-        if p is None:  # the estimated delay, within what the learning section can support
-            p_max = ident_mod.max_past_horizon(n, cfg.ident.future_horizon, u.shape[0], y.shape[0])
-            p = max(derived["order"], ident_mod.estimate_delay(u, y, max_lag=max(derived["order"], p_max)))
-        model = ident_mod.identify(
-            u,
-            y,
-            derived["order"],
-            past_horizon=p,
-            future_horizon=cfg.ident.future_horizon,
-            instruments=cfg.ident.instruments,
-            stabilize=cfg.ident.stabilize,
-            estimate_x0=cfg.ident.estimate_x0,
-            instrument_energy=cfg.ident.instrument_energy,
-        )
-        A_s, L = obs.observer_from_model(model)  # A~_s = C A C^-1, L~ = C B  (§4.3)
-        C = obs.c_least_squares(learn.s[sec], y)  # Eq. (4.6)
-        A_w = A_s + L @ C  # Eq. (4.8)
-        C_exact = None
-        if "s" in learn.sensor_ops:
-            C_exact = (learn.sensor_ops["s"] @ pr.pod.modes)[None, :]  # Eq. (4.5)
-        observer = obs.Observer(A_s, L, C, A_w, C_exact)
-    rho_s = obs.flag_unstable("A_s", ident_mod.spectral_radius(A_s))
-    rho_w = obs.flag_unstable("A_w", ident_mod.spectral_radius(A_w))
+        model, observer = identify_observer(cfg, plan, learn, pr)
+    rho_s = obs.flag_unstable("A_s", observer.rho_A_s)
+    rho_w = obs.flag_unstable("A_w", observer.rho_A_w)
+    sec = plan.section
+    y = pr.Y_learn[:, sec]
     with timer("validation"):
-        n0 = derived["val_i0"]
-        Y_est = np.full_like(pr.Y_test, np.nan)
-        Y_est[:, n0:] = obs.run_observer(A_s, L, test.s[None, n0:])  # Eq. (4.3) from Y_e = 0
-        a, b = derived["win"]
-        E = (pr.Y_test**2).sum(axis=0)  # E = Y^T Y
-        E_est = (Y_est**2).sum(axis=0)
         C_p = obs.c_least_squares(learn.sensors["cp"][sec], y)  # C~_p by (4.6) on the learning section
-        cp_est = (C_p @ Y_est)[0]
-        m = {
-            "fit_energy": obs.fit_percent(E[a:b], E_est[a:b]),  # Eq. (4.9)
-            "fit_y1": obs.fit_percent(pr.Y_test[0, a:b], Y_est[0, a:b]),
-            "fit_y10": obs.fit_percent(pr.Y_test[9, a:b], Y_est[9, a:b]) if k >= 10 else float("nan"),
-            "fit_cp": obs.fit_percent(test.sensors["cp"][a:b], cp_est[a:b]),
+        v = val.validate_observer(observer, test.t, test.s, pr.Y_test, test.sensors["cp"], C_p,
+                                  plan.val_i0, plan.window, cfg.validation.transient_window)
+        m = dict(v.metrics)
+        m.update({
             "pod_energy_10": pr.pod.energy_fraction(10),
             "rho_A_s": rho_s,
             "rho_A_w": rho_w,
-            "t_trans": obs.transient_length(
-                test.t[n0:], E[n0:], E_est[n0:], float(test.t[n0]), cfg.validation.transient_window
-            ),
             "rho_A_identified": model.rho_raw,
             "n_poles_stabilized": model.n_stabilized,
-            "past_horizon": int(p),
-            "future_horizon": int(cfg.ident.future_horizon),
-        }
-        # Fig. 11: how well the first j modes represent s (learning section)
-        js = np.unique(np.linspace(1, k, min(k, 30)).astype(int))
-        s_sec = learn.s[sec]
-        err_ls, err_ex = [], []
-        for j in js:
-            Cj = obs.c_least_squares(s_sec, y[:j])
-            err_ls.append(np.linalg.norm(s_sec - (Cj @ y[:j])[0]) / np.linalg.norm(s_sec))
-            if C_exact is not None:
-                err_ex.append(np.linalg.norm(s_sec - C_exact[0, :j] @ y[:j]) / np.linalg.norm(s_sec))
-        sensor_error = {"modes": js, "lstsq": np.array(err_ls), "exact": np.array(err_ex) if err_ex else None}
-        m["sensor_rel_err_lstsq"] = float(err_ls[-1])
-        if err_ex:
-            m["sensor_rel_err_exact"] = float(err_ex[-1])
-        below = np.flatnonzero(np.array(err_ls) < 0.5)
-        m["sensor_err_drop_modes"] = int(js[below[0]]) if below.size else None  # Fig. 11
-        x_s = input_sensor_x(cfg)
-        if x_s is not None:
-            m["t_conv_distance"] = float(learn.grid.coords["x"].max() - x_s)
-        m["first_mode_at_sensor"] = pod_mod.first_mode_at(learn.grid, pr.pod, x_s) if x_s is not None else None
-    return ObserverRun(
-        observer, model, pr.Y_test, Y_est, test.sensors["cp"], cp_est, test.s, test.t, sensor_error, m
+            "past_horizon": int(model.past_horizon),
+            "future_horizon": int(model.future_horizon),
+        })
+        se = val.sensor_error_curve(learn.s[sec], y, observer.C_exact)  # Fig. 11
+        m["sensor_rel_err_lstsq"] = float(se.lstsq[-1])
+        if se.exact is not None:
+            m["sensor_rel_err_exact"] = float(se.exact[-1])
+        m["sensor_err_drop_modes"] = se.drop_modes
+        x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
+        m["t_conv_distance"] = float(learn.grid.coords["x"].max() - x_s)
+        m["first_mode_at_sensor"] = pod_mod.first_mode_at(learn.grid, pr.pod, x_s)  # Fig. 12
+    fields = reconstruct_fields(cfg.validation.fields_at, test, pr.pod, v.Y_est)
+    m.update({f"seconds_{k}": s for k, s in timer.seconds.items()})
+    return ObserverResult(plan, learn, test, pr, model, observer, v, se, fields, m)
+
+
+def reconstruct_fields(times, test: Dataset, pod: pod_mod.POD, Y_est: np.ndarray) -> list:
+    """True snapshots and their reconstruction from the estimate (Eq. 4.2b) at ``times``."""
+    out = []
+    for tt in times:
+        n = test.index_of(tt, key="validation.fields_at")
+        true = np.asarray(test.snapshot_data[n], dtype=float)
+        est = pod_mod.reconstruct(pod, np.nan_to_num(Y_est[:, n]))  # Eq. (4.2b)
+        out.append((float(test.t[n]), true, est))
+    return out
+
+
+# ---- stability (§2.2) and solver verification (§2) ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """The local stability analysis (:class:`dynobs.stability.blasius.StabilityAnalysis`) and its metrics."""
+
+    analysis: Any
+    metrics: dict
+
+
+def run_stability_task(cfg: RunConfig) -> StabilityResult:
+    """§2.2: neutral curve, critical Re, dispersion relation and group velocity (Figs 2-3)."""
+    from .stability.blasius import run_stability_analysis
+
+    cfg.stability.validate()
+    t0 = time.perf_counter()
+    log.info("local Orr–Sommerfeld analysis at %d stations", cfg.stability.n_stations)
+    res = run_stability_analysis(cfg.stability)
+    m: dict[str, Any] = {
+        "re_crit": res.re_crit,
+        "alpha_crit": res.alpha_crit,
+        "omega_crit_local": res.omega_crit,
+        "omega_lo_inlet": res.omega_lo_inlet,
+        "omega_hi_inlet": res.omega_hi_inlet,
+        "omega_lo_outlet": res.omega_lo_outlet,
+        "omega_hi_outlet": res.omega_hi_outlet,
+        "group_velocity": res.group_velocity,
+        "group_velocity_band_mean": res.group_velocity_band_mean,
+        "omega_max_growth_middle": res.omega_max_growth_middle,
+        "seconds_stability": time.perf_counter() - t0,
+    }
+    for k in STABILITY_KEYS:
+        m[f"paper_{k}"] = PAPER[k].value
+        m[f"rel_diff_{k}"] = (m[k] - PAPER[k].value) / PAPER[k].value
+    log.info(
+        "Re_crit = %.2f; inlet band %.4f-%.4f; outlet band %.4f-%.4f; v_g = %.3f",
+        res.re_crit, res.omega_lo_inlet, res.omega_hi_inlet, res.omega_lo_outlet, res.omega_hi_outlet,
+        res.group_velocity,
     )
+    return StabilityResult(res, {k: float(v) if isinstance(v, (float, np.floating)) else v for k, v in m.items()})
+
+
+@dataclass(frozen=True)
+class VerifyResult:
+    """The solver verification (:func:`dynobs.stability.verify.run_verification`) and its metrics."""
+
+    result: dict
+    metrics: dict
+
+
+def run_verify_task(cfg: RunConfig) -> VerifyResult:
+    """§2: the Blasius solver against local stability theory on ``verify.grid``."""
+    from .stability.verify import metrics, run_verification
+
+    v = cfg.verify
+    v.validate()
+    log.info("verifying the Blasius solver on the %s grid (skip: %s)", v.grid, list(v.skip))
+    res = run_verification(v.grid, frequencies=tuple(v.frequencies), cache_dir=Path(cfg.data.cache_dir) / "impulse",
+                           progress=cfg.progress, skip=tuple(v.skip))
+    m = metrics(res)
+    m.update({f"seconds_{k}": float(t) for k, t in res.get("timing", {}).items()})
+    m["unknowns"] = int(res["unknowns"])
+    return VerifyResult(res, {k: float(x) if isinstance(x, (np.floating, float)) else x for k, x in m.items()})

@@ -23,11 +23,14 @@ References
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+
+from .solver.spectral import trapezoid_weights
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +44,22 @@ class PODConfig:
     t_start: float = 2500.0  #: time of the first one in the learning run
     k: int = 90  #: modes kept (the observer's order)
     chunk: int = 8192  #: grid points per chunk when accumulating X^T W X
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the ``pod.*`` key of an invalid value."""
+        if self.n_snap_pod < 2:
+            raise ValueError(f"pod.n_snap_pod={self.n_snap_pod} must be >= 2")
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"pod.dt={self.dt} must be a positive finite interval")
+        if not (math.isfinite(self.t_start) and self.t_start >= 0):
+            raise ValueError(f"pod.t_start={self.t_start} must be a finite time >= 0")
+        if not 1 <= self.k <= self.n_snap_pod:
+            raise ValueError(
+                f"pod.k={self.k} must lie in [1, pod.n_snap_pod={self.n_snap_pod}] "
+                "(k larger than the snapshots available)"
+            )
+        if self.chunk < 1:
+            raise ValueError(f"pod.chunk={self.chunk} must be >= 1")
 
 
 @dataclass(frozen=True)
@@ -179,12 +198,10 @@ def local_energy(grid, weights: np.ndarray, mode: np.ndarray) -> np.ndarray:
 
     Computed from the quadrature weights, per unit length in x: the weighted
     squares are summed over components and every axis but the last (x) and
-    divided by the x-extent of each column. ``grid`` is a
+    divided by the x-extent (trapezoidal weight) of each column. ``grid`` is a
     :class:`dynobs.data.SnapshotGrid` with an ``"x"`` coordinate (last axis).
     """
-    x = grid.coords["x"]
-    edges = np.concatenate([[x[0]], 0.5 * (x[1:] + x[:-1]), [x[-1]]])
-    dx = np.diff(edges)
+    dx = trapezoid_weights(grid.coords["x"])
     e = grid.to_fields(weights * mode**2)  # (n_comp, ..., nx)
     return e.sum(axis=tuple(range(e.ndim - 1))) / dx
 

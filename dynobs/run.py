@@ -1,117 +1,283 @@
-"""The Hydra entry point: ``python -m dynobs.run [overrides]``.
+"""The Hydra entry point: ``python -m dynobs.run [overrides]`` (or ``python -m dynobs``).
 
-The only code that sees a DictConfig: it turns the composed config into the
-typed schema objects, checks it, runs the selected stage and leaves in the run
-directory ``metrics.json`` (flat, with ``status``), ``row.json`` (the keys
-that identify the run), ``run.rrd``, PNG figures and ``.hydra/config.yaml``;
-the results table under ``tracking.results_table`` is rebuilt from disk.
+The only code that sees a DictConfig. It checks the composed config against the
+schema (unknown keys fail, whatever their prefix), turns it into the typed
+:class:`~dynobs.config.RunConfig`, plans the run (every config error surfaces here,
+as one line naming the key, before any work), runs the task of :data:`TASKS` and
+leaves in the run directory ``metrics.json`` (flat, with ``status``), ``row.json``
+(the keys that identify the run), the task's artefacts and ``.hydra/config.yaml``;
+the run's row is appended to the results table (``tracking.results_table``).
+
+Statuses: ``running`` while it runs, then ``ok``, ``diverged`` (an unstable or
+non-finite observer), ``failed`` (an error at run time; the traceback goes to the
+run's log file, one line to the console) or ``killed`` (SIGTERM or SIGINT). A run
+killed by SIGKILL keeps ``running`` and reads as ``incomplete`` in the tables.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import os
+import secrets
+import shutil
+import signal
+import socket
+import sys
 import time
 import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import hydra
 import numpy as np
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
-
-from .config import register_configs
-from .data import write_json_atomic
 
 log = logging.getLogger("dynobs.run")
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-if not (CONF_DIR / "config.yaml").exists():  # pragma: no cover - install problem
-    raise RuntimeError(
-        f"dynobs cannot find its configs at {CONF_DIR}; install the project in editable mode "
-        "from its source tree: pip install -e ."
-    )
 
-register_configs()
+
+@dataclass(frozen=True)
+class Task:
+    """A task: the pipeline function that computes, and the artefact writer."""
+
+    run: Callable[..., Any]
+    artefacts: Callable[..., None]
+    plans: bool = False  #: the task takes a Plan (observer-like tasks)
+
+
+def _tasks() -> dict[str, Task]:
+    from . import pipeline as P
+    from .tracking import artefacts as A
+
+    return {
+        "observer": Task(P.run_observer_task, A.write_observer_artefacts, plans=True),
+        "stability": Task(P.run_stability_task, A.write_stability_artefacts),
+        "verify_solver": Task(P.run_verify_task, A.write_verify_artefacts),
+    }
+
+
+#: filled on first use (the pipeline is imported lazily, so ``--help`` stays fast)
+TASKS: dict[str, Task] = {}
+
+
+class ConfigError(ValueError):
+    """A config that cannot run; raised before any work."""
+
+
+class Killed(BaseException):
+    """SIGTERM received: the run ends with ``status: killed``."""
 
 
 def _clean(v: Any) -> Any:
     if isinstance(v, (np.floating, np.integer)):
-        return v.item()
+        v = v.item()
     if isinstance(v, float) and not np.isfinite(v):
         return None
     return v
 
 
-def run_stage(cfg: Any, run_dir: Path) -> dict[str, Any]:
-    """Run ``cfg.stage`` and return its metrics (artefacts written into ``run_dir``)."""
-    if cfg.stage == "observer":
-        from .app_observer import run_observer_stage
+def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
+    """Check and type the composed config: (RunConfig, plain dict, Plan or None).
 
-        return run_observer_stage(cfg, run_dir)
-    if cfg.stage == "stability":
-        from .app_stability import run_stability_stage
-
-        return run_stability_stage(cfg, run_dir)
-    if cfg.stage == "verify_solver":
-        from .app_verify import run_verify_stage
-
-        return run_verify_stage(cfg, run_dir)
-    raise ValueError(f"stage={cfg.stage!r} is not one of ['observer', 'stability', 'verify_solver']")
-
-
-def results_table_paths(results_table: str) -> tuple[Path, Path]:
-    """(root scanned for runs, table stem) of ``tracking.results_table``."""
-    table = Path(results_table)
-    return (table.parent if table.parent != Path(".") else Path("outputs")), table
-
-
-def execute(
-    dcfg: DictConfig, run_dir: Path, overrides: list[str], *, update_table: bool = True
-) -> dict[str, Any]:
-    """Run one job and write its metrics; errors are recorded, then re-raised.
-
-    ``update_table``: rebuild the results table afterwards (single runs; a sweep
-    rebuilds it once, when it is aggregated, instead of once per job).
+    Raises :class:`ConfigError` naming the key for anything that cannot run.
     """
-    from .results import run_row, update_results_table
+    from omegaconf import OmegaConf
 
-    run_dir.mkdir(parents=True, exist_ok=True)
-    cfg = OmegaConf.to_object(dcfg)
-    cfg_dict = OmegaConf.to_container(dcfg, resolve=True)
-    write_json_atomic(run_dir / "row.json", run_row(cfg_dict, overrides))
-    t0 = time.perf_counter()
+    from .config import check_known_keys, make_plan, validate_task
+
     try:
-        metrics = run_stage(cfg, run_dir)
-        metrics["status"] = "ok"
-        metrics["error"] = ""
+        tree = OmegaConf.to_container(dcfg, resolve=True)
+        check_known_keys(tree)
+        cfg = OmegaConf.to_object(dcfg)
+        validate_task(cfg)
+        plan = make_plan(cfg) if cfg.task == "observer" else None
+    except ConfigError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ConfigError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from exc
+    except Exception as exc:  # OmegaConf's validation errors name the key
+        raise ConfigError(str(exc).splitlines()[0]) from exc
+    return cfg, tree, plan
+
+
+def _traceback_to_log_file(exc: BaseException) -> None:
+    """Write the traceback into the run's log file(s) only (not to the console)."""
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    for h in logging.getLogger().handlers:
+        if isinstance(h, logging.FileHandler):
+            h.emit(logging.LogRecord("dynobs.run", logging.ERROR, __file__, 0, "traceback:\n%s", (text,), None))
+
+
+def _one_line(exc: BaseException) -> str:
+    msg = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {msg[0] if msg else ''}"
+
+
+def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = True) -> dict[str, Any]:
+    """Run one job in ``run_dir``; returns its metrics (with ``status``).
+
+    A config error raises :class:`ConfigError` before anything is written. An error at
+    run time is recorded (``status: failed``, the traceback in ``error.txt`` and the
+    log file) and re-raised; SIGTERM/SIGINT are recorded as ``status: killed``.
+    """
+    from .tracking.tables import run_row
+
+    cfg, tree, plan = prepare(dcfg)
+    if not TASKS:
+        TASKS.update(_tasks())
+    task = TASKS[cfg.task]
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    from .data.cache import write_json_atomic
+
+    row = run_row(tree, overrides, cfg.task)
+    ident = {"run_id": run_dir.name + "-" + secrets.token_hex(3), "run_dir": str(run_dir),
+             "host": socket.gethostname(), "pid": os.getpid(),
+             "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    write_json_atomic(run_dir / "row.json", {**row, **ident})
+    write_json_atomic(run_dir / "metrics.json", {"status": "running", "host": ident["host"], "pid": ident["pid"]})
+    stem = Path(cfg.tracking.results_table)
+    if table:
+        _append(stem, {**row, **ident, "status": "running"})
+    t0 = time.perf_counter()
+    metrics: dict[str, Any] = {}
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def on_term(signum, frame):  # noqa: ARG001
+        raise Killed("SIGTERM")
+
+    try:
+        signal.signal(signal.SIGTERM, on_term)
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        result = task.run(cfg, plan) if task.plans else task.run(cfg)
+        metrics = dict(result.metrics)
+        metrics["status"] = metrics.get("status", "ok")
+        metrics["error"] = metrics.get("error", "")
+        task.artefacts(cfg, result, run_dir)
+    except (Killed, KeyboardInterrupt) as exc:
+        metrics = {**metrics, "status": "killed", "error": f"{type(exc).__name__} ({exc})" if str(exc) else type(exc).__name__}
+        raise
     except BaseException as exc:
-        metrics = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+        metrics = {**metrics, "status": "failed", "error": _one_line(exc)}
         (run_dir / "error.txt").write_text(traceback.format_exc())
+        _traceback_to_log_file(exc)
         raise
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         metrics["seconds_total"] = time.perf_counter() - t0
-        write_json_atomic(run_dir / "metrics.json", {k: _clean(v) for k, v in metrics.items()})
-        if update_table:
-            try:
-                update_results_table(*results_table_paths(cfg.tracking.results_table))
-            except Exception as exc:  # the table is a convenience; never lose the run for it
-                log.warning("could not update the results table %s: %s", cfg.tracking.results_table, exc)
+        clean = {k: _clean(v) for k, v in metrics.items()}
+        write_json_atomic(run_dir / "metrics.json", clean)
+        if table:
+            _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
     return metrics
 
 
-@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
-def main(dcfg: DictConfig) -> float | None:
-    hc = HydraConfig.get()
-    run_dir = Path(hc.runtime.output_dir)
+def _append(stem: Path, row: dict[str, Any]) -> None:
+    from .tracking.tables import append_row
+
+    try:
+        append_row(stem, row)
+    except Exception as exc:  # the table is a convenience; never lose the run for it
+        log.warning("could not update the results table %s: %s", stem, exc)
+
+
+def _register() -> None:
+    from omegaconf import OmegaConf
+
+    from .config import register_configs
+
+    if not (CONF_DIR / "config.yaml").exists():
+        raise SystemExit(f"dynobs cannot find its configs at {CONF_DIR}; install the project in editable mode "
+                         "from its source tree: pip install -e .")
+    register_configs()
+    # a short random suffix keeps run directories of runs started in the same second apart
+    OmegaConf.register_new_resolver("run_uid", lambda: secrets.token_hex(3), use_cache=True, replace=True)
+
+
+def _job(dcfg) -> float | None:
+    from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    metrics = execute(dcfg, run_dir, list(hc.overrides.task), update_table=hc.mode != RunMode.MULTIRUN)
+    hc = HydraConfig.get()
+    run_dir = Path(hc.runtime.output_dir)
+    multirun = hc.mode == RunMode.MULTIRUN
+    try:
+        metrics = execute(dcfg, run_dir, list(hc.overrides.task))
+    except ConfigError as exc:
+        print(f"config error: {exc}", file=sys.stderr)
+        if not multirun:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise SystemExit(2) from None
+    except (Killed, KeyboardInterrupt):
+        print(f"killed; partial results in {run_dir}", file=sys.stderr)
+        raise SystemExit(143) from None
+    except BaseException as exc:
+        print(f"run failed: {_one_line(exc)} (traceback in {run_dir / 'error.txt'})", file=sys.stderr)
+        if multirun:  # the other jobs go on; the sweep summary lists this one
+            return None
+        raise SystemExit(1) from None
     summary = {k: v for k, v in metrics.items() if k.startswith(("fit_", "rho_", "re_crit", "status"))}
     log.info("metrics: %s", json.dumps({k: _clean(v) for k, v in summary.items()}))
     log.info("run directory: %s", run_dir)
     return metrics.get("fit_energy")
+
+
+def _compact_composition_errors() -> None:
+    """Report Hydra's composition errors (unknown key, wrong type) as one line, exit code 2.
+
+    Hydra prints them over several lines with a hint; this replaces its
+    ``run_and_report`` (hydra-core 1.3, pinned) unless ``HYDRA_FULL_ERROR=1``.
+    """
+    import re
+
+    import hydra._internal.utils as hu
+
+    original = hu.run_and_report
+
+    def run_and_report(func: Callable[[], Any]) -> Any:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            return original(func)
+        try:
+            return func()
+        except Exception as ex:
+            lines = str(ex).strip().splitlines()
+            line = lines[0] if lines else type(ex).__name__
+            cause = str(ex.__cause__).strip().splitlines() if ex.__cause__ is not None else []
+            if cause:
+                line = f"{line.rstrip('.')}: {cause[0]}"
+            m = re.search(r"override '([^']+)'", line)
+            if m and "not in" in line:
+                from .config import check_known_keys
+
+                node: dict[str, Any] = {}
+                tree = node
+                *parents, leaf = m.group(1).split(".")
+                for p in parents:
+                    node[p] = {}
+                    node = node[p]
+                node[leaf] = None
+                try:
+                    check_known_keys(tree)
+                except ValueError as hint:
+                    line = str(hint)
+            print(f"config error: {line}", file=sys.stderr)
+            sys.exit(2)
+
+    hu.run_and_report = run_and_report
+
+
+def main() -> None:
+    """Register the schemas and resolvers, then hand over to Hydra."""
+    import hydra
+
+    _register()
+    _compact_composition_errors()
+    hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)()
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@
 # On a SLURM cluster add hydra/launcher=slurm. With solver=ginzburg_landau it takes ~1 min.
 experiment: fig10_k
 tracking:
-  rerun: false
+  fields: false            # each job writes a small signals-only run.rrd
   figures: false
 hydra:
   callbacks:

@@ -13,7 +13,7 @@
 # Hankel columns than rows, N_snap - p - f + 1 >= 1.1 (p + f (1 + k)), impossible below ~720 at f = 5.
 experiment: fig10_nsnap
 tracking:
-  rerun: false
+  fields: false            # each job writes a small signals-only run.rrd
   figures: false
 hydra:
   callbacks:

@@ -245,10 +245,10 @@ def test_closed_loop_with_zero_controller_equals_open_loop(tmp_path):
 
 @pytest.mark.slow
 def test_verification_quick_grid():
-    from dynobs.solver.blasius_verify import run_verification
+    from dynobs.stability.verify import run_verification
     r = run_verification("quick", frequencies=(0.05, 0.04), skip=("grid",),
                          eigen_shifts=(0.05, 0.2), progress=False)
-    # TS waves against parallel Orr-Sommerfeld theory (issue 3: N-factor 10%, wavenumber 2%)
+    # TS waves against parallel Orr-Sommerfeld theory (N-factor within 10%, wavenumber within 2%)
     assert r["ts_nfactor_rel_err"] < 0.10
     assert r["ts_wavenumber_rel_err"] < 0.02
     # the impulse wave packet travels at the paper's 0.375 +- 10%

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from dynobs import pipeline as P
+from dynobs.config import make_plan
 
 CONF = Path(__file__).resolve().parent.parent / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
@@ -27,7 +27,7 @@ def test_every_solver_composes_to_its_schema(compose_cfg, solver):
 
     cfg = OmegaConf.to_object(compose_cfg([f"solver={solver}"]))
     assert isinstance(cfg.solver, get_solver(solver).Config)
-    P.check_config(cfg)
+    make_plan(cfg)
 
 
 @pytest.mark.parametrize(
@@ -61,7 +61,7 @@ def test_wrong_type_fails_at_composition(compose_cfg, override, key):
 def test_inconsistent_config_is_caught_before_any_work(compose_cfg, overrides, match):
     cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", *overrides]))
     with pytest.raises(ValueError, match=match):
-        P.check_config(cfg)
+        make_plan(cfg)
 
 
 def test_nan_in_data_is_named(tmp_path):

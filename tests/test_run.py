@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dynobs.run import execute
-from dynobs.tracking import read_recording
+from dynobs.run import ConfigError, execute
+from dynobs.tracking.rerun import read_recording
 
 
 def test_ginzburg_landau_run_writes_every_artefact(compose_cfg, tmp_path):
@@ -51,12 +51,11 @@ def test_a_bad_config_fails_before_any_work_and_leaves_no_artefacts(compose_cfg,
     overrides = ["solver=ginzburg_landau", "pod.k=5000", f"data.cache_dir={tmp_path / 'cache'}",
                  f"tracking.results_table={tmp_path / 'results'}"]
     run_dir = tmp_path / "run"
-    with pytest.raises(ValueError, match="pod.k=5000"):
+    with pytest.raises(ConfigError, match="pod.k=5000"):
         execute(compose_cfg(overrides), run_dir, overrides)
     assert not (tmp_path / "cache").exists()  # nothing simulated
-    assert sorted(p.name for p in run_dir.iterdir()) == ["error.txt", "metrics.json", "row.json"]
-    m = json.loads((run_dir / "metrics.json").read_text())
-    assert m["status"] == "failed" and "pod.k=5000" in m["error"]
+    assert not run_dir.exists()  # nothing written
+    assert not (tmp_path / "results.jsonl").exists()  # no row in the results table
 
 
 def test_slurm_launcher_config_composes(compose_cfg):

@@ -202,7 +202,7 @@ def test_run_stability_analysis_small(small_run: StabilityAnalysis) -> None:
 
 
 def test_figures(small_run: StabilityAnalysis, tmp_path) -> None:
-    from dynobs.stability_plots import plot_dispersion, plot_neutral_curve
+    from dynobs.tracking.figures.stability import plot_dispersion, plot_neutral_curve
 
     fig2 = plot_neutral_curve(small_run)
     fig3 = plot_dispersion(small_run)

@@ -32,7 +32,7 @@ def test_aggregate_lists_failures_and_still_draws(tmp_path):
     (tmp_path / "4").mkdir()  # a job killed before it wrote its metrics
     (tmp_path / "4" / "row.json").write_text(json.dumps({"ident.n_snap": 2000, "ident.section": 2, "pod.k": 90}))
     df, summary = aggregate(tmp_path)
-    assert len(df) == 5 and (df["status"] == "failed").sum() == 2
+    assert len(df) == 5 and (df["status"] == "failed").sum() == 1 and (df["status"] == "incomplete").sum() == 1
     s = summary.set_index("ident.n_snap")
     assert s.loc[500, "fit_energy_mean"] == pytest.approx(82.0)
     assert s.loc[500, "fit_energy_std"] == pytest.approx(2.8284271, rel=1e-6)
@@ -65,7 +65,7 @@ def test_reduced_figure10_sweep_through_multirun(tmp_path):
     assert (sweep_dir / "fig10_n_snap.png").stat().st_size > 1000
     results = pd.read_parquet(sweep_dir / "results.parquet")
     assert len(results) == 4 and set(results["ident.section"]) == {0, 1}
-    # the project-wide table (tracking.results_table) is rebuilt once, at the end of the sweep
+    # every job appended its row to the project-wide table (tracking.results_table)
     assert len(pd.read_parquet(tmp_path / "results.parquet")) == 4
     # the dataset was simulated once and shared: one learning and one testing dataset in the cache
     learn = [p for p in (tmp_path / "cache" / "datasets").glob("blasius-learn-*")

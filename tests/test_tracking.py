@@ -10,7 +10,7 @@ import pytest
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from dynobs.tracking import TIMELINE, RunRecording, default_blueprint, read_recording
+from dynobs.tracking.rerun import TIMELINE, RunRecording, default_blueprint, read_recording
 
 # Any warning (ours, Rerun's "RerunWarning" for a malformed batch, numpy's) fails these tests.
 pytestmark = pytest.mark.filterwarnings("error")

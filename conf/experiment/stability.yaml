@@ -3,4 +3,4 @@
 # relation at inlet, middle and outlet, group velocity. ~10 s on one core.
 #   python -m dynobs.run experiment=stability
 experiment: stability
-stage: stability
+task: stability

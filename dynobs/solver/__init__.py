@@ -1,24 +1,20 @@
-"""Noise-amplifier solvers, registered by name (the ``solver.name`` config key).
+"""Noise-amplifier solvers (§2 of [1]), registered by name (the ``solver.name`` config key).
 
-Each entry is a module implementing the interface described in
-:mod:`dynobs.solver.base`.
+``base``             the :class:`~dynobs.solver.base.Solver` interface and the registry
+``spectral``         Chebyshev collocation and quadrature
+``baseflow``         the Blasius similarity solution
+``blasius``          linearised Navier--Stokes of the boundary layer (the paper's flow)
+``ginzburg_landau``  the linearised Ginzburg--Landau amplifier (a built-in flow in small)
+
+Solver modules are imported on first use (:func:`get_solver`).
+
+References
+----------
+[1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
 """
 
 from __future__ import annotations
 
-from types import ModuleType
+from .base import REGISTRY, Solver, TrueSystem, get_solver
 
-from . import blasius, ginzburg_landau
-
-SOLVERS: dict[str, ModuleType] = {
-    "blasius": blasius,
-    "ginzburg_landau": ginzburg_landau,
-}
-
-
-def get_solver(name: str) -> ModuleType:
-    """The solver module registered as ``name``; raises ``ValueError`` listing the valid names."""
-    try:
-        return SOLVERS[name]
-    except KeyError:
-        raise ValueError(f"solver.name={name!r} is not one of {sorted(SOLVERS)}") from None
+__all__ = ["REGISTRY", "Solver", "TrueSystem", "get_solver"]

@@ -1,7 +1,8 @@
-"""The solver interface: what a noise-amplifier simulation provides to the pipeline.
+"""The solver interface and registry: what a noise-amplifier simulation provides to the pipeline.
 
-A solver is a module (or object) registered in :data:`dynobs.solver.SOLVERS`
-with
+A solver is a module registered by name in :data:`REGISTRY` (the ``solver.name``
+config key; loaded on first use by :func:`get_solver`) that satisfies
+:class:`Solver`:
 
 ``Config``
     a dataclass (the Hydra structured-config schema of ``conf/solver/<name>.yaml``);
@@ -19,6 +20,8 @@ with
 ``validate(cfg) -> None``
     raises ``ValueError`` naming the ``solver.*`` key for a bad config, cheaply,
     before any long work.
+``input_sensor_x(cfg) -> float``
+    streamwise position of the input sensor s (for the diagnostics of §4.6).
 
 Optional: ``true_system(cfg)`` -> :class:`TrueSystem`, the discrete-time
 state-space model of the sampled system (used by oracle tests and by the
@@ -27,9 +30,42 @@ Galerkin comparison of §5.1 of [1]).
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+#: solver name -> module implementing :class:`Solver`
+REGISTRY: dict[str, str] = {
+    "blasius": "dynobs.solver.blasius",
+    "ginzburg_landau": "dynobs.solver.ginzburg_landau",
+}
+
+
+@runtime_checkable
+class Solver(Protocol):
+    """What the pipeline needs of a solver module (see the module docstring)."""
+
+    Config: type
+
+    def validate(self, cfg: Any) -> None: ...
+
+    def simulate(self, cfg: Any, *, n_time: int, rng: np.random.Generator, path: Path,
+                 progress: bool = True) -> None: ...
+
+    def input_sensor_x(self, cfg: Any) -> float: ...
+
+
+def get_solver(name: str) -> ModuleType:
+    """The solver module registered as ``name``; raises ``ValueError`` listing the valid names."""
+    try:
+        module = REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"solver.name={name!r} is not one of {sorted(REGISTRY)}") from None
+    return importlib.import_module(module)
 
 
 @dataclass(frozen=True)

@@ -55,7 +55,6 @@ log = logging.getLogger(__name__)
 
 __all__ = [
     "BLASIUS_DISPLACEMENT",
-    "BLASIUS_WALL_SHEAR",
     "BlasiusSolution",
     "BlasiusBaseFlow",
     "blasius_similarity",
@@ -67,8 +66,6 @@ __all__ = [
 
 #: Published value of int_0^inf (1 - f') d eta for f''' + f f''/2 = 0.
 BLASIUS_DISPLACEMENT = 1.7207876575
-#: Published value of f''(0).
-BLASIUS_WALL_SHEAR = 0.332057336215
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..data import DatasetWriter, SnapshotGrid
-from ..spectral import chebyshev
+from .spectral import chebyshev, trapezoid_weights
 from .base import TrueSystem
 
 
@@ -62,6 +62,11 @@ class Config:
     x_cp: float = 12.0  #: downstream sensor cp
     sigma_sensor: float = 1.0
     window: list[float] = field(default_factory=lambda: [-8.0, 20.0])  #: snapshot window
+
+
+def input_sensor_x(cfg: Config) -> float:
+    """Position of the input sensor s."""
+    return float(cfg.x_s)
 
 
 def validate(cfg: Config) -> None:
@@ -114,6 +119,7 @@ def build_operator(cfg: Config) -> GLOperator:
     A_full = -nu * D1 + gamma * D2 + np.diag(mu)
     A = A_full[1:-1, 1:-1]  # homogeneous Dirichlet: drop boundary rows and columns
     xin = x[1:-1]
+    # trapezoidal weights of the interior points; the end cells reach the (zero) boundary values
     edges = np.concatenate([[x[0]], 0.5 * (xin[1:] + xin[:-1]), [x[-1]]])
     return GLOperator(xin, A, np.diff(edges))
 
@@ -192,8 +198,7 @@ def snapshot_layout(cfg: Config) -> tuple[SnapshotGrid, np.ndarray, np.ndarray]:
     d = _discrete(_key(cfg))
     op, win = d["op"], d["win"]
     xw = op.x[win]
-    edges = np.concatenate([[xw[0]], 0.5 * (xw[1:] + xw[:-1]), [xw[-1]]])
-    ww = np.diff(edges)
+    ww = trapezoid_weights(xw)
     n = op.x.size
     M = np.zeros((2 * win.size, 2 * n))
     M[np.arange(win.size), win] = 1.0

@@ -30,13 +30,13 @@ References
     capture and control perturbation energy in noise amplifiers".
 """
 
-from .config import GRID_PRESETS, Config, resolve_grid, validate
+from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
 from .run import ImpulseResponse, draw_noise, impulse_response, simulate, simulate_closed_loop
-from .stepper import BlockTridiagLU, CrankNicolson, frequency_response
+from .stepper import BlockTridiagLU, CrankNicolson
 
 __all__ = [
-    "GRID_PRESETS", "Config", "resolve_grid", "validate", "BlasiusSystem", "build_system",
+    "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "BlasiusSystem", "build_system",
     "ImpulseResponse", "draw_noise", "impulse_response", "simulate", "simulate_closed_loop",
-    "BlockTridiagLU", "CrankNicolson", "frequency_response",
+    "BlockTridiagLU", "CrankNicolson",
 ]

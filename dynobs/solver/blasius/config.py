@@ -231,6 +231,11 @@ def resolve_grid(cfg: Config) -> GridParams:
                       impulse_time=float(p["impulse_time"]), nx=int(nx), substeps=int(sub))
 
 
+def input_sensor_x(cfg: Config) -> float:
+    """Position of the input sensor s (upstream edge of its wall strip)."""
+    return float(cfg.sensor_s.x)
+
+
 def validate(cfg: Config) -> None:
     """Check ``cfg`` cheaply; raise ``ValueError`` naming the ``solver.*`` key at fault."""
     if cfg.name != "blasius":

@@ -63,7 +63,8 @@ from numpy.typing import NDArray
 
 from dynobs.data import SnapshotGrid
 from dynobs.solver.baseflow import blasius_base_flow, blasius_similarity, virtual_origin
-from dynobs.spectral import chebyshev, clamped_derivatives
+from dynobs.solver.spectral import (chebyshev, clamped_derivatives, clenshaw_curtis, malik_map,
+                                    mapped_derivatives, trapezoid_weights)
 
 from .config import Config, GaussianForceConfig, GridParams, resolve_grid, validate
 
@@ -119,25 +120,6 @@ def central_stencils() -> dict[str, NDArray]:
     out["delta2"], out["delta6"] = d2c, d6
     out["delta8"] = np.convolve(d6[1:8], [1.0, -2.0, 1.0])
     return out
-
-
-def clenshaw_curtis(n: int) -> NDArray:
-    """Clenshaw--Curtis weights on the n+1 nodes cos(pi j/n) of [-1, 1] (Trefethen [4])."""
-    theta = np.pi * np.arange(n + 1) / n
-    w = np.zeros(n + 1)
-    v = np.ones(n - 1)
-    ii = np.arange(1, n)
-    if n % 2 == 0:
-        w[0] = w[n] = 1.0 / (n**2 - 1)
-        for k in range(1, n // 2):
-            v -= 2.0 * np.cos(2 * k * theta[ii]) / (4 * k**2 - 1)
-        v -= np.cos(n * theta[ii]) / (n**2 - 1)
-    else:
-        w[0] = w[n] = 1.0 / n**2
-        for k in range(1, (n - 1) // 2 + 1):
-            v -= 2.0 * np.cos(2 * k * theta[ii]) / (4 * k**2 - 1)
-    w[ii] = 2.0 * v / n
-    return w
 
 
 @dataclass(frozen=True)
@@ -196,28 +178,23 @@ def wall_normal_grid(ny: int, y_max: float, y_half: float) -> WallNormalGrid:
     """Build :class:`WallNormalGrid` with the algebraic map of Malik (1990)."""
     n = ny - 1
     xi, Dxi, V = _clamped_basis(n)
+    y, smap = malik_map(xi, y_max, y_half)
     a = y_half * y_max / (y_max - 2.0 * y_half)
     b = 1.0 + 2.0 * a / y_max
-    y = a * (1.0 + xi) / (b - xi)
-    y[0], y[-1] = 0.0, y_max
     dydxi = a * (b + 1.0) / (b - xi) ** 2
     Dy = Dxi / dydxi[:, None]
     quad = clenshaw_curtis(n)[::-1] * dydxi
-    # chain rule (Faa di Bruno) with s_k = d^k xi / dy^k, xi(y) = (b y - a)/(y + a)
-    kk = a * (1.0 + b)
-    s1 = kk / (y + a) ** 2
-    s2 = -2.0 * kk / (y + a) ** 3
-    s3 = 6.0 * kk / (y + a) ** 4
-    s4 = -24.0 * kk / (y + a) ** 5
-    c = lambda v: v[:, None]  # noqa: E731
-    d1 = c(s1) * V[1]
-    d2 = c(s1**2) * V[2] + c(s2) * V[1]
-    d3 = c(s1**3) * V[3] + c(3.0 * s1 * s2) * V[2] + c(s3) * V[1]
-    d4 = (c(s1**4) * V[4] + c(6.0 * s1**2 * s2) * V[3]
-          + c(3.0 * s2**2 + 4.0 * s1 * s3) * V[2] + c(s4) * V[1])
+    d1, d2, d3, d4 = mapped_derivatives(V, smap)
     free = np.arange(1, ny - 1)
     D = [np.eye(len(free))] + [m[free] for m in (d1, d2, d3, d4)]
     return WallNormalGrid(y=y, Dy=Dy, quad=quad, free=free, E=V[0], U1=d1, D=D)
+
+
+def wall_shear_row(wn: WallNormalGrid) -> NDArray:
+    """du/dy at the wall of one x-column from its unknowns, (n_y,): u = psi_y at every
+    node (``U1``) differentiated by the nodal ``Dy`` -- the same operation as on a
+    snapshot's u column, so sensors and snapshot functionals agree (Eq. 2.3)."""
+    return (wn.Dy @ wn.U1)[0]
 
 
 def fringe_rate(x: NDArray, start: float, rise: float, strength: float) -> NDArray:
@@ -409,12 +386,6 @@ class BlasiusSystem:
         """Sensor values ``C @ psi``, shape (n_sensors,) or (n_sensors, k)."""
         return self.C @ psi
 
-    def forcing_field(self) -> tuple[NDArray, NDArray]:
-        """(f_u, f_v) of the noise source on the collocation grid, each (n_x, n_y)."""
-        X, Y = np.meshgrid(self.x, self.wn.y[self.wn.free], indexing="ij")
-        fu, fv, _ = gaussian_force(self.cfg.forcing, X, Y)
-        return fu, fv
-
 
 def _apply_kron(psi: NDArray, nx: int, ny: int, wx: NDArray, Dy: NDArray, scale: float) -> NDArray:
     """scale * (Dx (x) I + I (x) Dy) psi with Dx the banded Toeplitz stencil ``wx``."""
@@ -566,7 +537,7 @@ def build_system(cfg: Config) -> BlasiusSystem:
 
     # sensors: wall shear du/dy(0), with u = psi_y at all nodes (wn.U1) differentiated by
     # the nodal Dy, the same operation as on a snapshot's u column (snap_ops), integrated in x
-    tau_row = (wn.Dy @ wn.U1)[0]
+    tau_row = wall_shear_row(wn)
     specs = [("s", cfg.sensor_s.x, cfg.sensor_s.width), ("cp", cfg.sensor_cp.x, cfg.sensor_cp.width)]
     for a in cfg.sensor_arrays:
         xs = np.linspace(a.x_start, a.x_end, a.n) if a.n > 1 else np.array([a.x_start])
@@ -591,9 +562,9 @@ def build_system(cfg: Config) -> BlasiusSystem:
     snap_cols = cols_all[:: sn.stride_x]
     rows_y = np.nonzero((wn.y >= sn.y_min - 1e-12) & (wn.y <= sn.y_max + 1e-12))[0]
     xw, yw = x[snap_cols], wn.y[rows_y]
-    wx = _trapezoid_weights(xw)
+    wx = trapezoid_weights(xw)
     full_y = len(rows_y) == gp.ny
-    wy = wn.quad if full_y else _trapezoid_weights(yw)
+    wy = wn.quad if full_y else trapezoid_weights(yw)
     wxy = (wy[:, None] * wx[None, :]).ravel()
     snap_grid = SnapshotGrid(("u", "v"), (len(yw), len(xw)), {"y": yw, "x": xw})
     weights = np.concatenate([wxy, wxy])
@@ -619,12 +590,3 @@ def build_system(cfg: Config) -> BlasiusSystem:
                          F_w=curl_w.ravel(), B_u=curl_u.ravel(), sensor_names=names, C=C,
                          snap_grid=snap_grid, snap_weights=weights, snap_ops=snap_ops,
                          fringe=lam, _snap_cols=snap_cols, _snap_rows_y=rows_y)
-
-
-def _trapezoid_weights(z: NDArray) -> NDArray:
-    w = np.zeros(len(z))
-    if len(z) > 1:
-        d = np.diff(z)
-        w[:-1] += d / 2
-        w[1:] += d / 2
-    return w

@@ -20,7 +20,7 @@ Methods (``solver.method``)
 ``direct``
     Crank--Nicolson stepping; used for verification and closed loops.
 
-Long runs show a tqdm bar, checkpoint into ``<path>.partial/checkpoint.npz``
+Long runs show a progress bar (:mod:`dynobs.progress`), checkpoint into ``<path>.partial/checkpoint.npz``
 (atomic), resume bit-identically when rerun with the same config and seed, and
 never leave a half-written dataset (:class:`dynobs.data.DatasetWriter`).
 
@@ -46,9 +46,9 @@ import numpy as np
 import scipy.fft as sfft
 from filelock import FileLock
 from numpy.typing import NDArray
-from tqdm import tqdm
 
-from dynobs.data import DatasetWriter, write_json_atomic
+from dynobs.data import DatasetWriter, config_hash, save_npz_atomic, write_json_atomic
+from dynobs.progress import progress as progress_bar
 
 from .config import Config, config_dict, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
@@ -93,16 +93,6 @@ def system_key(cfg: Config) -> dict:
     return d
 
 
-def _hash(d: Mapping) -> str:
-    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def _save_npz_atomic(path: Path, **arrays: NDArray) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}.npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
-
-
 def draw_noise(cfg: Config, n_time: int, rng: np.random.Generator) -> tuple[NDArray, NDArray, int]:
     """w for every interval (spin-up first) and g for every sample; returns (w, g, n_spin)."""
     n_spin = int(round(cfg.t_spinup / cfg.dt))
@@ -143,7 +133,7 @@ def impulse_response(system: BlasiusSystem, *, input: str = "w", cache_dir: Path
         return _compute_impulse(system, input, K, None, progress, stepper)
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
-    name = f"blasius-impulse-{input}-{_hash(system_key(cfg))}"
+    name = f"blasius-impulse-{input}-{config_hash(system_key(cfg))}"
     final = cache_dir / name
     with FileLock(str(cache_dir / f"{name}.lock")):
         if not (final / "done.json").exists():
@@ -190,8 +180,8 @@ def _compute_impulse(system: BlasiusSystem, input: str, K: int, part: Path | Non
             k0, psi = 0, np.zeros(system.n)
     cn = stepper or CrankNicolson(system, gp.dt_internal)
     last = time.monotonic()
-    with tqdm(total=K, initial=k0, desc=f"impulse response ({input})", unit="sample",
-              disable=not progress, mininterval=2.0) as bar:
+    with progress_bar(K, f"impulse response ({input})", unit="sample", enabled=progress,
+                      initial=k0) as bar:
         for k in range(k0 + 1, K + 1):
             psi = cn.advance(psi, gp.substeps, f if k == 1 else None)
             snaps[k] = system.snapshot(psi)
@@ -199,7 +189,7 @@ def _compute_impulse(system: BlasiusSystem, input: str, K: int, part: Path | Non
             bar.update(1)
             if part is not None and (time.monotonic() - last > cfg.checkpoint_seconds or k == K):
                 snaps.flush(); sig.flush()
-                _save_npz_atomic(part / "checkpoint.npz", k=np.array(k), psi=psi)
+                save_npz_atomic(part / "checkpoint.npz", k=np.array(k), psi=psi)
                 last = time.monotonic()
     if part is not None:
         snaps.flush(); sig.flush()
@@ -249,7 +239,7 @@ def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path |
         Final dataset directory (must not exist). A ``<path>.partial`` left by a
         killed run with the same config and seed is resumed.
     progress : bool
-        Show tqdm progress bars.
+        Show progress bars.
     system : BlasiusSystem, optional
         A prebuilt system for ``cfg``.
 
@@ -318,8 +308,8 @@ def _write_convolution(wr: DatasetWriter, ir: ImpulseResponse, w: NDArray, g: ND
     ns = ir.snapshots.shape[1]
     chunk = max(64, int(_CHUNK_BYTES // (16 * nfft)))
     last = time.monotonic()
-    with tqdm(total=ns, initial=c0, desc="snapshots (FFT convolution)", unit="entry",
-              disable=not progress, mininterval=2.0, unit_scale=True) as bar:
+    with progress_bar(ns, "snapshots (FFT convolution)", unit="entry", enabled=progress, initial=c0,
+                      unit_scale=True) as bar:
         while c0 < ns:
             c1 = min(ns, c0 + chunk)
             wr.snapshots[:, c0:c1] = _fft_conv(ir.snapshots[:, c0:c1], wf, nfft, n_spin, n_time)
@@ -327,7 +317,7 @@ def _write_convolution(wr: DatasetWriter, ir: ImpulseResponse, w: NDArray, g: ND
             c0 = c1
             if time.monotonic() - last > cfg.checkpoint_seconds and c0 < ns:
                 wr.flush()
-                _save_npz_atomic(wr.partial / "checkpoint.npz", c0=np.array(c0),
+                save_npz_atomic(wr.partial / "checkpoint.npz", c0=np.array(c0),
                                  noise_sha=np.array(wr.meta["noise_sha"]), method=np.array(cfg.method))
                 last = time.monotonic()
 
@@ -345,8 +335,7 @@ def _write_direct(wr: DatasetWriter, system: BlasiusSystem, w: NDArray, g: NDArr
         n0, psi = int(state["n"]), state["psi"].copy()
     last = time.monotonic()
     buf = 32
-    with tqdm(total=n_time, initial=n0, desc="direct stepping", unit="sample",
-              disable=not progress, mininterval=2.0) as bar:
+    with progress_bar(n_time, "direct stepping", unit="sample", enabled=progress, initial=n0) as bar:
         n = n0
         while n < n_time:
             m = min(buf, n_time - n)
@@ -364,7 +353,7 @@ def _write_direct(wr: DatasetWriter, system: BlasiusSystem, w: NDArray, g: NDArr
             bar.update(m)
             if time.monotonic() - last > cfg.checkpoint_seconds and n < n_time:
                 wr.flush()
-                _save_npz_atomic(wr.partial / "checkpoint.npz", n=np.array(n), psi=psi,
+                save_npz_atomic(wr.partial / "checkpoint.npz", n=np.array(n), psi=psi,
                                  noise_sha=np.array(wr.meta["noise_sha"]), method=np.array(cfg.method))
                 last = time.monotonic()
 
@@ -425,7 +414,9 @@ def simulate_closed_loop(cfg: Config, controller: Controller, *, n_time: int,
                                weights=system.snap_weights, signal_names=names[1:] + ("u",),
                                sensor_ops=system.snap_ops, meta=meta)
     try:
-        for n in tqdm(range(n_time), desc="closed loop", disable=not progress, mininterval=2.0):
+        bar = progress_bar(n_time, "closed loop", unit="sample", enabled=progress)
+        for n in range(n_time):
+            bar.update(1)
             sig[:, n] = system.sensors(psi)
             sig[0, n] += g[n]
             snap = system.snapshot(psi)
@@ -438,6 +429,7 @@ def simulate_closed_loop(cfg: Config, controller: Controller, *, n_time: int,
                 a.flags.writeable = False
             u[n] = float(controller(n, hist))
             psi = cn.advance(psi, gp.substeps, system.F_w * w[n_spin + n] + system.B_u * u[n])
+        bar.close()
         out = {"t": t, **{nm: sig[j] for j, nm in enumerate(names)}, "u": u, "energy": energy}
         if writer is not None:
             writer.write(0, writer.snapshots[:n_time], out)

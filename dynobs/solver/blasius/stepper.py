@@ -25,8 +25,9 @@ right-hand side and far faster for several (matrix--matrix products). Partial
 pivoting happens inside the diagonal blocks only; the residual is checked once
 after factorisation.
 
-The frequency response (L - i omega M) psi_hat = -F and shift-invert eigenvalue
-scans use the same block-banded storage in complex arithmetic (``zgbtrf``).
+Frequency responses (L - i omega M) psi_hat = -F and shift-invert eigenvalue scans
+(:mod:`dynobs.stability.verify`) use :func:`factor_combination`: the same block-banded
+storage in complex arithmetic (``zgbtrf``).
 """
 
 from __future__ import annotations
@@ -189,12 +190,3 @@ class CrankNicolson:
         for _ in range(n_steps):
             psi = self.step(psi, f)
         return psi
-
-
-def frequency_response(system: BlasiusSystem, omega: float, forcing: NDArray) -> NDArray:
-    """psi_hat with M (i omega) psi_hat = L psi_hat + forcing, i.e. (L - i omega M) psi_hat = -forcing.
-
-    The response to f(t) = forcing * exp(i omega t) is Re(psi_hat exp(i omega t)).
-    """
-    lu = factor_combination(system, -1j * omega, 1.0 + 0j)
-    return lu.solve(-forcing.astype(complex))

@@ -1,7 +1,7 @@
-"""Verification of the Blasius LNS solver against local stability theory (issue 3).
+"""Verification of the Blasius LNS solver against local stability theory (numerics only).
 
 :func:`run_verification` returns a dict of metrics and arrays for figures;
-:func:`plot_verification` turns it into matplotlib figures (numerics never plot).
+:func:`dynobs.tracking.figures.stability.plot_verification` draws them.
 
 Experiments
 -----------
@@ -9,7 +9,7 @@ Experiments
    state solves (L - i omega M) psi_hat = -F_w exactly (no transient; Crank--Nicolson
    only warps omega by (2/dt) tan(omega dt/2), 5e-5 relative). From the wall shear
    tau(x): N_LNS = ln|tau(800)/tau(300)| against N_OS = int_300^800 -alpha_i dx of
-   parallel theory (:func:`dynobs.stability.n_factor`), and the mean wavenumber
+   parallel theory (:func:`dynobs.stability.blasius.n_factor`), and the mean wavenumber
    d arg(tau)/dx over [300, 800] against the mean alpha_r of theory.
    ``ts_nfactor_rel_err`` (worst over frequencies) = |N_LNS - N_OS| / |N_OS|: the
    non-parallel difference (wall-shear growth of the full LNS vs parallel theory).
@@ -39,9 +39,10 @@ import scipy.signal as ssig
 import scipy.sparse.linalg as sla
 
 from dynobs.solver.blasius import Config, build_system, impulse_response
-from dynobs.solver.blasius.operators import BlasiusSystem
+from dynobs.solver.blasius.operators import BlasiusSystem, wall_shear_row
 from dynobs.solver.blasius.stepper import factor_combination
-from dynobs.stability import blasius_operator, n_factor, spatial_dispersion
+from .blasius import n_factor, spatial_dispersion
+from .orr_sommerfeld import blasius_operator
 
 log = logging.getLogger(__name__)
 
@@ -52,7 +53,7 @@ def wall_shear_response(system: BlasiusSystem, omega: float) -> tuple[np.ndarray
     """Complex wall shear tau_hat(x) at the columns and sensor responses for F_w e^{i omega t}."""
     lu = factor_combination(system, -1j * omega, 1.0 + 0j)
     psi = lu.solve(-system.F_w.astype(complex))
-    tau_row = (system.wn.Dy @ system.wn.Dy @ system.wn.E)[0]
+    tau_row = wall_shear_row(system.wn)
     return psi.reshape(system.n_x, system.n_y) @ tau_row, system.C.astype(complex) @ psi
 
 
@@ -183,7 +184,7 @@ def run_verification(grid: str = "paper", *, frequencies: tuple[float, ...] = (0
                      eigen_shifts: tuple[float, ...] = (0.0, 0.03, 0.06, 0.1, 0.2, 0.4, 0.8, 1.2),
                      cache_dir: Path | str | None = None, progress: bool = True,
                      skip: tuple[str, ...] = ()) -> dict:
-    """All verification numbers of issue 3 for ``grid``; returns metrics + figure data.
+    """All verification numbers for ``grid``; returns metrics + figure data.
 
     ``skip`` may name ``"ts"``, ``"packet"``, ``"reflection"``, ``"grid"``, ``"eigen"``.
     """
@@ -244,56 +245,3 @@ def metrics(result: dict) -> dict[str, float]:
         m.update({k: v for k, v in result["reflection"].items()
                   if k.startswith(("reflection_ratio_", "fringe_footprint_950_"))})
     return m
-
-
-def plot_verification(result: dict) -> dict:
-    """Figures (matplotlib, Agg) of a :func:`run_verification` result, by name."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figs = {}
-    if "ts" in result:
-        fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-        for r in result["ts"]:
-            x, tau = r["x"], r["tau"]
-            ax[0].semilogy(x, abs(tau), label=f"LNS omega={r['omega']:g}")
-            ph = -np.unwrap(np.angle(tau))
-            ax[1].plot(x, np.gradient(ph, x), label=f"LNS omega={r['omega']:g}")
-            ax[1].plot(r["x_os"], r["alpha_os_x"].real, "ko", ms=3)
-        ax[0].set_ylabel("|tau_w| (wall shear)")
-        ax[1].set_ylabel("alpha_r (dots: OS)")
-        ax[1].set_ylim(0, 0.4)
-        ax[1].set_xlabel("x")
-        ax[0].legend()
-        figs["ts_waves"] = fig
-    if "packet" in result:
-        p = result["packet"]
-        fig, ax = plt.subplots(figsize=(7, 3))
-        ax.plot(p["t"], p["s"] / abs(p["s"]).max(), label="s (x=200)")
-        ax.plot(p["t"], p["far"] / abs(p["far"]).max(), label=f"x={p['x_far']:g}")
-        ax.set_xlabel("t")
-        ax.set_title(f"impulse wave packet, v_g = {p['packet_group_velocity']:.3f}")
-        ax.legend()
-        figs["wave_packet"] = fig
-    if "reflection" in result:
-        r = result["reflection"]
-        fig, ax = plt.subplots(figsize=(7, 3))
-        for k, v in r.items():
-            if k.startswith("reflection_local_"):
-                ax.semilogy(r["x"], v, label=k)
-        ax.set_xlim(0, 1000)
-        ax.set_xlabel("x")
-        ax.set_ylabel("|tau - tau_long| / |tau_long|")
-        ax.legend()
-        figs["fringe_reflection"] = fig
-    if "eigen" in result:
-        e = result["eigen"]["eigenvalues"]
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.plot(e.imag, e.real, "k.")
-        ax.axhline(0, color="r", lw=0.5)
-        ax.set_xlabel("Im lambda")
-        ax.set_ylabel("Re lambda")
-        ax.set_title(f"eigenvalues near i*omega (max Re = {result['eigen']['max_growth_rate']:.2e})")
-        figs["eigenvalues"] = fig
-    return figs

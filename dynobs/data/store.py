@@ -34,18 +34,18 @@ References
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
 import shutil
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from filelock import FileLock
+
+from .cache import write_json_atomic
 
 log = logging.getLogger(__name__)
 
@@ -310,69 +310,3 @@ def load_dataset(path: Path | str) -> Dataset:
     t = sig.pop("t")
     s = sig.pop("s")
     return Dataset(t, s, sig, snaps, g["weights"], grid, ops, meta, path)
-
-
-def config_hash(payload: Mapping[str, Any]) -> str:
-    """Stable short hash of a JSON-serialisable mapping (keys sorted)."""
-    text = json.dumps(payload, sort_keys=True, default=_json_default)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def cached_dataset(
-    cache_dir: Path | str,
-    key: Mapping[str, Any],
-    make: Callable[[Path], Any],
-    *,
-    label: str = "dataset",
-) -> Dataset:
-    """Return the dataset addressed by ``key``, simulating it with ``make`` if absent.
-
-    Parameters
-    ----------
-    cache_dir : path
-        Usually ``outputs/cache/datasets``.
-    key : mapping
-        Everything that determines the data: solver config, seed, length.
-        Its hash names the directory; it is also stored as ``key.json``.
-    make : callable(path)
-        Writes the dataset at ``path`` (with a :class:`DatasetWriter`).
-    label : str
-        Prefix of the directory name, for people browsing the cache.
-
-    Notes
-    -----
-    A per-dataset file lock makes concurrent callers wait for the first one
-    instead of simulating the same data twice.
-    """
-    cache_dir = Path(cache_dir)
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    name = f"{label}-{config_hash(key)}"
-    path = cache_dir / name
-    if (path / "meta.json").exists():
-        return load_dataset(path)
-    with FileLock(str(cache_dir / f"{name}.lock")):
-        if not (path / "meta.json").exists():
-            log.info("simulating %s into %s", label, path)
-            make(path)
-            write_json_atomic(path / "key.json", dict(key))
-        else:
-            log.info("dataset %s appeared while waiting for its lock", path)
-    return load_dataset(path)
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"cannot serialise {type(o).__name__} in a dataset key")
-
-
-def write_json_atomic(path: Path, obj: Any) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default))
-    os.replace(tmp, path)
-

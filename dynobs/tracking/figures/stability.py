@@ -1,8 +1,7 @@
-"""Figures 2 and 3 of [1] from a :class:`dynobs.stability.StabilityAnalysis`.
+"""Figures 2 and 3 of [1] and the solver-verification figures.
 
-Plotting only: the numbers come from :func:`dynobs.stability.run_stability_analysis`.
-Figures are built on the Agg canvas without pyplot (no global figure state), so they
-can be saved with ``fig.savefig(path)`` from any thread or batch job.
+Plotting only: the numbers come from :func:`dynobs.stability.blasius.run_stability_analysis`
+and :func:`dynobs.stability.verify.run_verification`.
 
 References
 ----------
@@ -12,26 +11,23 @@ References
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from dynobs.paper import PAPER_BANDS
 from dynobs.solver.baseflow import virtual_origin
-from dynobs.stability import StabilityAnalysis
 
-__all__ = ["plot_neutral_curve", "plot_dispersion"]
+from . import new_figure as _figure
 
-#: Unstable bands quoted in section 2.2 of [1] (inlet units), drawn for comparison.
-PAPER_BANDS = {"inlet": (0.055, 0.13), "outlet": (0.015, 0.052)}
+if TYPE_CHECKING:
+    from dynobs.stability.blasius import StabilityAnalysis
 
-
-def _figure(figsize: tuple[float, float]) -> Figure:
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+__all__ = ["plot_neutral_curve", "plot_dispersion", "plot_verification"]
 
 
-def plot_neutral_curve(result: StabilityAnalysis, show_paper: bool = True) -> Figure:
+def plot_neutral_curve(result: "StabilityAnalysis", show_paper: bool = True) -> Figure:
     """Figure 2 of [1]: neutral frequencies (inlet units) against x.
 
     Parameters
@@ -68,11 +64,11 @@ def plot_neutral_curve(result: StabilityAnalysis, show_paper: bool = True) -> Fi
     return fig
 
 
-def _x0(result: StabilityAnalysis) -> float:
+def _x0(result: "StabilityAnalysis") -> float:
     return virtual_origin(result.config.re_inlet)
 
 
-def plot_dispersion(result: StabilityAnalysis) -> Figure:
+def plot_dispersion(result: "StabilityAnalysis") -> Figure:
     """Figure 3 of [1]: spatial dispersion relation at the inlet, middle and outlet.
 
     Left: omega against alpha_r (its slope is the real-axis group velocity);
@@ -104,3 +100,56 @@ def plot_dispersion(result: StabilityAnalysis) -> Figure:
     ax_i.set_ylim(-0.5 * top, 1.2 * top)
     ax_i.legend(fontsize=8)
     return fig
+
+
+def plot_verification(result: dict) -> dict[str, Figure]:
+    """Figures of a :func:`dynobs.stability.verify.run_verification` result, by name."""
+    figs = {}
+    if "ts" in result:
+        fig = _figure((7, 6))
+        ax = fig.subplots(2, 1, sharex=True)
+        for r in result["ts"]:
+            x, tau = r["x"], r["tau"]
+            ax[0].semilogy(x, abs(tau), label=f"LNS omega={r['omega']:g}")
+            ph = -np.unwrap(np.angle(tau))
+            ax[1].plot(x, np.gradient(ph, x), label=f"LNS omega={r['omega']:g}")
+            ax[1].plot(r["x_os"], r["alpha_os_x"].real, "ko", ms=3)
+        ax[0].set_ylabel("|tau_w| (wall shear)")
+        ax[1].set_ylabel("alpha_r (dots: OS)")
+        ax[1].set_ylim(0, 0.4)
+        ax[1].set_xlabel("x")
+        ax[0].legend()
+        figs["ts_waves"] = fig
+    if "packet" in result:
+        p = result["packet"]
+        fig = _figure((7, 3))
+        ax = fig.subplots()
+        ax.plot(p["t"], p["s"] / abs(p["s"]).max(), label="s (x=200)")
+        ax.plot(p["t"], p["far"] / abs(p["far"]).max(), label=f"x={p['x_far']:g}")
+        ax.set_xlabel("t")
+        ax.set_title(f"impulse wave packet, v_g = {p['packet_group_velocity']:.3f}")
+        ax.legend()
+        figs["wave_packet"] = fig
+    if "reflection" in result:
+        r = result["reflection"]
+        fig = _figure((7, 3))
+        ax = fig.subplots()
+        for k, v in r.items():
+            if k.startswith("reflection_local_"):
+                ax.semilogy(r["x"], v, label=k)
+        ax.set_xlim(0, 1000)
+        ax.set_xlabel("x")
+        ax.set_ylabel("|tau - tau_long| / |tau_long|")
+        ax.legend()
+        figs["fringe_reflection"] = fig
+    if "eigen" in result:
+        e = result["eigen"]["eigenvalues"]
+        fig = _figure((6, 4))
+        ax = fig.subplots()
+        ax.plot(e.imag, e.real, "k.")
+        ax.axhline(0, color="r", lw=0.5)
+        ax.set_xlabel("Im lambda")
+        ax.set_ylabel("Re lambda")
+        ax.set_title(f"eigenvalues near i*omega (max Re = {result['eigen']['max_growth_rate']:.2e})")
+        figs["eigenvalues"] = fig
+    return figs

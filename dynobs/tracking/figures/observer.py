@@ -1,37 +1,23 @@
-"""The paper's figures of §4 as matplotlib Figures (Agg); numerics never plot.
+"""The paper's figures of §4 (Figures 5-9, 11, 12); numerics never plot.
 
-Each function takes arrays and returns a Figure; :func:`save` writes it as
-PNG atomically.
+Each function takes arrays and returns a :class:`matplotlib.figure.Figure`.
 """
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+import numpy as np
 
-import matplotlib
+from dynobs.data import SnapshotGrid
+from dynobs.pod import local_energy
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .data import SnapshotGrid  # noqa: E402
-from .pod import local_energy  # noqa: E402
-
-
-def save(fig, path: Path | str) -> Path:
-    path = Path(path)
-    tmp = path.with_name(path.stem + f".tmp{os.getpid()}.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+from . import new_figure
 
 
 def fig5_pod_eigenvalues(eigenvalues: np.ndarray, energy_10: float, n: int = 100):
     """Fig. 5(a): the first POD eigenvalues, normalised by the first."""
     lam = np.clip(eigenvalues[:n], 1e-300, None)
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig = new_figure((5, 3.5))
+    ax = fig.subplots()
     ax.semilogy(np.arange(1, lam.size + 1), lam / lam[0], "k.-")
     ax.set_xlabel("mode i")
     ax.set_ylabel(r"$\lambda_i/\lambda_1$")
@@ -44,7 +30,8 @@ def fig6_spectrum(s: np.ndarray, dt: float):
     from scipy.signal import welch
 
     f, P = welch(s - s.mean(), fs=1.0 / dt, nperseg=min(1024, s.size))
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig = new_figure((5, 3.5))
+    ax = fig.subplots()
     ax.loglog(f[1:], P[1:], "k")
     ax.axvline(0.5 / dt, color="r", ls="--", label=f"Nyquist 1/(2Δt) = {0.5 / dt:.3g}")
     ax.set_xlabel("f")
@@ -56,7 +43,8 @@ def fig6_spectrum(s: np.ndarray, dt: float):
 def fig7_learning(t: np.ndarray, s: np.ndarray, Y: np.ndarray):
     """Fig. 7: learning data, s and the POD coefficients y_1, y_10."""
     rows = [("s", s), ("y_1", Y[0])] + ([("y_10", Y[9])] if Y.shape[0] >= 10 else [])
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 1.8 * len(rows)), sharex=True)
+    fig = new_figure((8, 1.8 * len(rows)))
+    axes = fig.subplots(len(rows), 1, sharex=True)
     for ax, (name, v) in zip(axes, rows):
         ax.plot(t, v, "k", lw=0.6)
         ax.set_ylabel(name)
@@ -70,7 +58,8 @@ def fig8_validation(t, s, E, E_est, Y, Y_est, cp, cp_est, window):
     if Y.shape[0] >= 10:
         rows.append(("y_10", Y[9], Y_est[9]))
     rows.append(("c_p", cp, cp_est))
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 1.8 * len(rows)), sharex=True)
+    fig = new_figure((8, 1.8 * len(rows)))
+    axes = fig.subplots(len(rows), 1, sharex=True)
     for ax, (name, a, b) in zip(axes, rows):
         ax.plot(t, a, "k", lw=0.7, label="simulation")
         if b is not None:
@@ -90,7 +79,8 @@ def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields):
     """Fig. 9: streamwise velocity (first component), simulated vs recovered from s."""
     n = len(times)
     if len(grid.shape) == 1:
-        fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n), squeeze=False)
+        fig = new_figure((8, 2.2 * n))
+        axes = fig.subplots(n, 1, squeeze=False)
         x = grid.coords["x"]
         for i, tt in enumerate(times):
             ax = axes[i, 0]
@@ -100,7 +90,8 @@ def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields):
             ax.set_title(f"t = {tt:g}: simulation (black), observer (red)")
         axes[-1, 0].set_xlabel("x")
         return fig
-    fig, axes = plt.subplots(n, 2, figsize=(11, 2.4 * n), squeeze=False, constrained_layout=True)
+    fig = new_figure((11, 2.4 * n))
+    axes = fig.subplots(n, 2, squeeze=False)
     ycoord, xcoord = grid.coords["y"], grid.coords["x"]
     for i, tt in enumerate(times):
         a = _as_field(grid, true_fields[i])
@@ -116,7 +107,8 @@ def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields):
 
 def fig11_sensor_error(modes, err_lstsq, err_exact):
     """Fig. 11: relative error of s against C~ Y and C~_exact Y versus the number of modes."""
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig = new_figure((5, 3.5))
+    ax = fig.subplots()
     ax.semilogy(modes, err_lstsq, "k-", label=r"$\tilde C$ (least squares, 4.6)")
     if err_exact is not None:
         ax.semilogy(modes, err_exact, "k--", label=r"$\tilde C_{exact}$ (4.5)")
@@ -129,7 +121,8 @@ def fig11_sensor_error(modes, err_lstsq, err_exact):
 def fig12_mode_energy(grid, weights, modes, which, x_sensor):
     """Fig. 12: local kinetic energy E_y(x) of selected modes with the sensor position marked."""
     which = [j for j in which if j <= modes.shape[1]]
-    fig, axes = plt.subplots(len(which), 1, figsize=(7, 1.8 * len(which)), sharex=True, squeeze=False)
+    fig = new_figure((7, 1.8 * len(which)))
+    axes = fig.subplots(len(which), 1, sharex=True, squeeze=False)
     x = grid.coords["x"]
     for ax, j in zip(axes[:, 0], which):
         ax.plot(x, local_energy(grid, weights, modes[:, j - 1]), "k")

@@ -1,0 +1,5 @@
+"""``python -m dynobs`` is ``python -m dynobs.run``."""
+
+from dynobs.run import main
+
+main()

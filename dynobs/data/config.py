@@ -1,0 +1,43 @@
+"""``data.*``: the learning and testing runs of a task (two noise seeds)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass
+class DataConfig:
+    """``data.*``: the learning and testing runs (two noise seeds).
+
+    Attributes
+    ----------
+    learn_duration : float
+        Time units of the learning run; Fig. 10 needs t0 + 9 dt_section + 6000 dt = 37000.
+    test_duration : float
+        Time units of the testing run.
+    seed_learn, seed_test : int
+        Seeds of the generators that draw the noise of each run.
+    cache_dir : str
+        Where simulated datasets, POD bases and impulse responses are cached;
+        relative paths are taken from the directory dynobs was started in.
+    """
+
+    learn_duration: float = 45000.0
+    test_duration: float = 12000.0
+    seed_learn: int = 1
+    seed_test: int = 2
+    cache_dir: str = "outputs/cache"
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the ``data.*`` key of an invalid value."""
+        for key in ("learn_duration", "test_duration"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"data.{key}={v} must be a positive finite duration")
+        for key in ("seed_learn", "seed_test"):
+            v = getattr(self, key)
+            if not 0 <= v < 2**63:
+                raise ValueError(f"data.{key}={v} must be an integer in [0, 2**63)")
+        if not str(self.cache_dir).strip():
+            raise ValueError("data.cache_dir must be a directory path, got an empty string")
