@@ -71,3 +71,25 @@ def test_reduced_figure10_sweep_through_multirun(tmp_path):
     learn = [p for p in (tmp_path / "cache" / "datasets").glob("blasius-learn-*")
              if p.is_dir() and not p.name.endswith(".partial")]
     assert len(learn) == 1
+
+
+@pytest.mark.slow
+def test_two_job_sweep_through_submitit(tmp_path):
+    """The SLURM path exercised, not only composed: submitit's local executor pickles the job
+    and runs it in its own process, as on a cluster; the sweep aggregates itself."""
+    sweep_dir = tmp_path / "sweep"
+    cmd = [
+        sys.executable, "-m", "dynobs.run", "-m", "+sweep=fig10_nsnap", "solver=ginzburg_landau", "pod.k=12",
+        "ident.n_snap=1000,1500", "ident.section=0", "hydra/launcher=submitit_local",
+        f"data.cache_dir={tmp_path / 'cache'}", f"tracking.results_table={tmp_path / 'results'}",
+        f"hydra.sweep.dir={sweep_dir}", "progress=false",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    summary = pd.read_csv(sweep_dir / "summary.csv")
+    assert list(summary["ident.n_snap"]) == [1000, 1500]
+    assert list(summary["n_ok"]) == [1, 1]
+    assert (summary["fit_energy_mean"] > 90).all()
+    assert str(sweep_dir / "summary.csv") in r.stdout  # the sweep says where its outputs are
+    assert len(pd.read_parquet(tmp_path / "results.parquet")) == 2
