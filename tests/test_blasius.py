@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dynobs.data import load_dataset
+from dynobs.paper import PAPER
 from dynobs.solver import blasius as bl
 from dynobs.solver.blasius import run as blrun
 from dynobs.solver.blasius.operators import (central_stencils, fd_weights, gaussian_force,
@@ -252,7 +253,7 @@ def test_verification_quick_grid():
     assert r["ts_nfactor_rel_err"] < 0.10
     assert r["ts_wavenumber_rel_err"] < 0.02
     # the impulse wave packet travels at the paper's 0.375 +- 10%
-    assert abs(r["packet_group_velocity"] - 0.375) < 0.0375
+    assert abs(r["packet_group_velocity"] - PAPER["group_velocity"].value) < 0.1 * PAPER["group_velocity"].value
     # no reflected wave from the fringe above 1e-3 of the incident one
     assert r["reflection_ratio"] < 1e-3
     assert r["max_growth_rate"] < 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from dynobs.paper import PAPER, PAPER_BANDS
 from dynobs.solver.baseflow import BlasiusSolution, blasius_similarity, local_reynolds
 from dynobs.stability import (
     OrrSommerfeld,
@@ -28,8 +29,9 @@ from dynobs.stability import (
 # Orszag (1971): plane Poiseuille, Re = 10000, alpha = 1.
 ORSZAG_C = 0.23752649 + 0.00373967j
 # Unstable bands of section 2.2 of [1], inlet units.
-PAPER_INLET = (0.055, 0.13)
-PAPER_OUTLET = (0.015, 0.052)
+PAPER_INLET = PAPER_BANDS["inlet"]
+PAPER_OUTLET = PAPER_BANDS["outlet"]
+V_G = PAPER["group_velocity"].value
 
 
 @pytest.fixture(scope="module")
@@ -194,8 +196,8 @@ def test_run_stability_analysis_small(small_run: StabilityAnalysis) -> None:
     assert r.omega_hi_outlet == pytest.approx(PAPER_OUTLET[1], rel=0.03)
     assert len(r.dispersion) == 3
     # [1]: v_g ~ 0.375 U_inf (real-axis approximation)
-    assert r.group_velocity == pytest.approx(0.375, rel=0.05)
-    assert r.group_velocity_band_mean == pytest.approx(0.375, rel=0.05)
+    assert r.group_velocity == pytest.approx(V_G, rel=0.05)
+    assert r.group_velocity_band_mean == pytest.approx(V_G, rel=0.05)
     mid = r.dispersion[1]
     inside = (mid.omega > r.omega_lo_curve[1]) & (mid.omega < r.omega_hi_curve[1])
     assert np.all(-mid.alpha.imag[inside] > 0.0)
