@@ -1,40 +1,35 @@
-"""Tests of dynobs.tracking: write a headless .rrd, read it back with Rerun's own reader."""
+"""Tests of dynobs.tracking's recordings: written headless, read back with Rerun's own reader."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pytest
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from dynobs.tracking.rerun import TIMELINE, RunRecording, default_blueprint, read_recording
+from dynobs.tracking import plot2d as P
+from dynobs.tracking.recordings import (Identity, observer_recording, run_identity, stability_recording,
+                                        sweep_application_id, sweep_recording)
+from dynobs.tracking.rerun import RunRecording, read_recording, read_recording_info, time_quantum, timeline_name
 
 # Any warning (ours, Rerun's "RerunWarning" for a malformed batch, numpy's) fails these tests.
 pytestmark = pytest.mark.filterwarnings("error")
-
-
-def _temporal_chunks(path: Path, entity: str) -> list[pa.RecordBatch]:
-    reader = RrdReader(path)
-    return [
-        c.to_record_batch() for c in reader.stream() if c.entity_path == "/" + entity and not c.is_static
-    ]
 
 
 def _image_rows(path: Path, entity: str) -> list[np.ndarray]:
     """Decoded uint8 RGB images logged on ``entity``, as (height, width, 3) arrays."""
     out = []
     for c in RrdReader(path).stream():
-        if c.entity_path != "/" + entity:
+        if c.entity_path != "/" + entity or "Image:buffer" not in c.to_record_batch().schema.names:
             continue
         rb = c.to_record_batch()
-        buffers = rb.column("Image:buffer").to_pylist()
-        formats = rb.column("Image:format").to_pylist()
-        for buf, fmt in zip(buffers, formats):
-            fmt = fmt[0]
-            out.append(np.asarray(buf[0], dtype=np.uint8).reshape(fmt["height"], fmt["width"], 3))
+        for buf, fmt in zip(rb.column("Image:buffer").to_pylist(), rb.column("Image:format").to_pylist()):
+            out.append(np.asarray(buf[0], dtype=np.uint8).reshape(fmt[0]["height"], fmt[0]["width"], 3))
     return out
 
 
@@ -43,122 +38,122 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
 
 
-def test_roundtrip_entities_and_row_counts(tmp_path: Path, rng: np.random.Generator) -> None:
-    path = tmp_path / "run.rrd"
-    rec = RunRecording(path, recording_id="test-run")
-    assert rec.partial_path == tmp_path / "run.rrd.partial"
-    assert rec.partial_path.exists() and not path.exists()
+# ---- the time axis ---------------------------------------------------------------------------------------
 
+
+@pytest.mark.parametrize(("times", "q", "name"), [
+    ((np.arange(0, 12000, 5.0),), 1.0, "t"),
+    ((0.5 * np.arange(2201), 100.0), 0.1, "t×10"),
+    ((0.25 * np.arange(9),), 0.01, "t×100"),
+    ((np.array([3.0]), np.array([0.001])), 0.001, "t×1000"),
+])
+def test_time_quantum_is_the_coarsest_exact_power_of_ten(times, q, name) -> None:
+    assert time_quantum(*times) == pytest.approx(q)
+    assert timeline_name(time_quantum(*times)) == name
+
+
+def test_time_quantum_rejects_what_a_sequence_cannot_hold() -> None:
+    with pytest.raises(ValueError, match="multiples of 1e-6"):
+        time_quantum(np.array([1.0 / 3.0]))
+    with pytest.raises(ValueError, match="finite"):
+        time_quantum(np.array([0.0, np.nan]))
+
+
+def test_times_are_a_sequence_timeline_in_flow_units(tmp_path: Path) -> None:
+    t = 0.5 * np.arange(1000)  # the Ginzburg–Landau sampling
+    with RunRecording(tmp_path / "run.rrd", time_quantum=time_quantum(t)) as rec:
+        assert rec.timeline == "t×10"
+        rec.log_series("signals/s", t, np.sin(t))
+        rec.log_image("pod/field", np.ones((2, 3)), t=0.5)
+    info = read_recording_info(tmp_path / "run.rrd")
+    assert info.timelines == {"t×10": "sequence"}  # no clock: no duration, no log_time
+    assert info.time_range["t×10"] == (0, 4995)
+    (batch,) = [c.to_record_batch() for c in RrdReader(tmp_path / "run.rrd").stream()
+                if c.entity_path == "/signals/s" and not c.is_static]
+    np.testing.assert_array_equal(np.sort(np.asarray(batch.column("t×10"))), 5 * np.arange(1000))
+    assert batch.schema.field("t×10").type == pa.int64()
+
+
+def test_a_time_off_the_quantum_raises(tmp_path: Path) -> None:
+    with RunRecording(tmp_path / "run.rrd") as rec:  # quantum 1
+        with pytest.raises(ValueError, match="not a multiple of the recording's time quantum"):
+            rec.log_series("s", np.array([0.0, 0.5]), np.ones(2))
+    with pytest.raises(ValueError, match="power of ten"):
+        RunRecording(tmp_path / "bad.rrd", time_quantum=0.5)
+
+
+# ---- RunRecording ------------------------------------------------------------------------------------------
+
+
+def test_roundtrip_entities_rows_identity_and_layout(tmp_path: Path, rng: np.random.Generator) -> None:
+    path = tmp_path / "run.rrd"
+    rec = RunRecording(path, application_id="dynobs test", recording_id="test-run", name="pod.k=20",
+                       time_quantum=0.1, properties={"overrides": "pod.k=20", "missing": None})
+    assert rec.partial_path.exists() and not path.exists()
     t = 0.1 * np.arange(500)
-    energy_est = rng.standard_normal(500)
-    energy_est[[0, 10, 499]] = np.nan  # skipped: 497 rows
-    energy_est[20] = np.inf  # skipped too: 496 rows
+    est = rng.standard_normal(500)
+    est[[0, 10, 499]] = np.nan  # skipped: 497 rows
+    est[20] = np.inf  # skipped too: 496
     rec.log_series("signals/s", t, np.sin(t))
-    rec.log_series("observer/energy/true", t, np.cos(t))
-    rec.log_series("observer/energy/estimated", t, energy_est)
+    rec.log_series("observer/energy/estimated", t, est)
     rec.log_series("signals/y1", t[:320], rng.standard_normal(320))
     rec.log_series("signals/y1", t[320:], rng.standard_normal(180))  # appended: 500 rows
     rec.log_series("signals/all_nan", t, np.full(500, np.nan))  # nothing logged
-    rec.log_series_style("observer/energy/true", name="true", color=(0, 0, 0))
-    rec.log_series_style("observer/energy/estimated", color=(220, 40, 40))
-    rec.log_bar_chart("pod/eigenvalues", np.array([5.0, 2.0, 1.0, 0.5]))
-    rec.log_image("pod/modes/0", rng.standard_normal((6, 40)))
-    for k, tk in enumerate([0.0, 2.5, 5.0]):
-        rec.log_image("observer/field/true", rng.standard_normal((6, 40)), t=tk)
-        rec.log_image("gl/field", rng.standard_normal(64), t=tk + 0.1 * k)
+    rec.log_series_style("observer/energy/estimated", name="observer", color=(220, 40, 40), width=1.0)
+    rec.log_states("observer/phase", [0.0, 10.0, 30.0], ["a", "b", None], {"a": ("A", (1, 2, 3)), "b": ("B", (4, 5, 6))})
+    for tk in (0.0, 2.5, 5.0):
+        rec.log_image("fields/true", rng.standard_normal((6, 40)), t=tk, limits=(-3.0, 3.0))
     rec.log_text("metrics", "| metric | value |\n|---|---|\n| FIT | 0.97 |")
-    bp = default_blueprint(
-        {"signals": ["signals/s", "signals/y1"], "energy": ["observer/energy/true", "observer/energy/estimated"]},
-        ["pod/modes/0", "observer/field/true", "gl/field"],
-        ["pod/eigenvalues"],
-    )
-    rec.send_blueprint(bp)
-    assert not path.exists()
-
-    assert rec.close() == path
+    rec.send_blueprint(rrb.Blueprint(rrb.Horizontal(
+        rrb.TimeSeriesView(origin="/signals", name="signals"), rrb.TextDocumentView(origin="/metrics", name="numbers"),
+        name="everything")))
+    assert rec.close() == path and rec.close() == path  # idempotent
     assert path.exists() and not rec.partial_path.exists()
-    assert rec.close() == path  # idempotent
-
-    assert read_recording(path) == {
-        "gl/field": 3,
-        "metrics": 1,
-        "observer/energy/estimated": 496,
-        "observer/energy/true": 500,
-        "observer/field/true": 3,
-        "pod/eigenvalues": 1,
-        "pod/modes/0": 1,
-        "signals/s": 500,
-        "signals/y1": 500,
-    }
-    reader = RrdReader(path)
-    assert [r.recording_id for r in reader.recordings()] == ["test-run"]
-    assert len(reader.blueprints()) == 1
+    info = read_recording_info(path)
+    assert info.rows == {"fields/true": 3, "metrics": 1, "observer/energy/estimated": 496, "observer/phase": 3,
+                         "signals/s": 500, "signals/y1": 500}
+    assert (info.application_id, info.recording_id, info.name) == ("dynobs test", "test-run", "pod.k=20")
+    assert info.properties == {"overrides": "pod.k=20"}
+    assert info.ranges == {"fields/true": [(-3.0, 3.0, "RdBu_r")]}
+    assert sorted(info.view_names) == ["everything", "numbers", "signals"]
+    assert read_recording(path) == info.rows
 
 
-def test_times_are_rounded_to_the_nanosecond(tmp_path: Path) -> None:
-    # Rerun's own float->duration conversion truncates (0.3 s -> 299_999_999 ns); ours rounds.
-    t = 0.1 * np.arange(1000)
-    with RunRecording(tmp_path / "run.rrd") as rec:
-        rec.log_series("signals/s", t, np.sin(t))
-        rec.log_image("pod/field", np.ones((2, 3)), t=0.3)
-    (batch,) = _temporal_chunks(tmp_path / "run.rrd", "signals/s")
-    ns = np.asarray(batch.column(TIMELINE).cast(pa.int64()))
-    np.testing.assert_array_equal(np.sort(ns), np.rint(t * 1e9).astype(np.int64))
-    (img,) = _temporal_chunks(tmp_path / "run.rrd", "pod/field")
-    assert img.column(TIMELINE).cast(pa.int64()).to_pylist() == [300_000_000]
-    assert set(img.schema.names) >= {TIMELINE} and "log_time" not in img.schema.names
-
-
-def test_image_orientation_colormap_and_1d_band(tmp_path: Path) -> None:
+def test_image_orientation_colours_and_explicit_range(tmp_path: Path) -> None:
     y = np.linspace(-1.0, 1.0, 5)
     field = np.repeat(y[:, None], 7, axis=1)  # field[j, i] = y_j: positive at the top
     field[2, 3] = np.nan
     with RunRecording(tmp_path / "run.rrd") as rec:
-        rec.log_image("f2d", field)
-        rec.log_image("f1d", np.linspace(-1.0, 1.0, 40))
-        rec.log_image("short", np.array([1.0, -1.0]))
-    (img,) = _image_rows(tmp_path / "run.rrd", "f2d")
+        assert rec.log_image("f2d", field) == (-1.0, 1.0)
+        assert rec.log_image("weak", 0.25 * field, limits=(-1.0, 1.0)) == (-1.0, 1.0)
+        rec.log_image("zeros", np.zeros((3, 4)))
+        rec.log_image("const", np.full((3, 4), 2.0), symmetric=False, cmap="viridis")
+    img, = _image_rows(tmp_path / "run.rrd", "f2d")
     assert img.shape == (5, 7, 3)
     red, blue = img[..., 0].astype(int), img[..., 2].astype(int)
     assert np.all(red[0] > blue[0] + 50)  # top row: y = +1, dark-red end of RdBu_r
     assert np.all(blue[-1] > red[-1] + 50)  # bottom row: y = -1, dark-blue end
     np.testing.assert_array_equal(img[2, 3], [128, 128, 128])  # NaN pixel is grey
-    (band,) = _image_rows(tmp_path / "run.rrd", "f1d")
-    assert band.shape == (5, 40, 3)  # 40 // 8 identical rows
-    assert np.all(band == band[:1])
-    assert band[0, 0, 2] > band[0, 0, 0] and band[0, -1, 0] > band[0, -1, 2]  # x increases to the right
-    (short,) = _image_rows(tmp_path / "run.rrd", "short")
-    assert short.shape == (1, 2, 3)
-
-
-def test_image_color_limits_degenerate_fields(tmp_path: Path) -> None:
-    with RunRecording(tmp_path / "run.rrd") as rec:
-        rec.log_image("zeros", np.zeros((3, 4)))
-        rec.log_image("const", np.full((3, 4), 2.0), symmetric=False, cmap="viridis")
-        rec.log_image("nans", np.full((3, 4), np.nan))
-    assert read_recording(tmp_path / "run.rrd") == {"const": 1, "nans": 1, "zeros": 1}
-    (nans,) = _image_rows(tmp_path / "run.rrd", "nans")
-    assert np.all(nans == 128)
+    weak, = _image_rows(tmp_path / "run.rrd", "weak")  # on the strong field's scale: paler
+    assert np.all(np.abs(weak[0].astype(int) - 247).mean() < np.abs(img[0].astype(int) - 247).mean())
+    ranges = read_recording_info(tmp_path / "run.rrd").ranges
+    assert ranges["weak"] == ranges["f2d"] == [(-1.0, 1.0, "RdBu_r")]
+    assert ranges["zeros"] == [(-1.0, 1.0, "RdBu_r")] and ranges["const"] == [(1.5, 2.5, "viridis")]
 
 
 def test_exception_keeps_partial_file_only(tmp_path: Path) -> None:
     path = tmp_path / "run.rrd"
-    t = np.arange(50.0)
     with pytest.raises(ZeroDivisionError), RunRecording(path) as rec:
-        rec.log_series("signals/s", t, t)
+        rec.log_series("signals/s", np.arange(50.0), np.arange(50.0))
         1 / 0  # noqa: B018
-    assert not path.exists()
-    assert rec.partial_path.exists()
+    assert not path.exists() and rec.partial_path.exists()
     assert read_recording(rec.partial_path) == {"signals/s": 50}
     with pytest.raises(RuntimeError, match="aborted"):
         rec.close()
-
-
-def test_closed_recording_refuses_logging(tmp_path: Path) -> None:
-    rec = RunRecording(tmp_path / "run.rrd")
-    rec.close()
+    closed = RunRecording(tmp_path / "other.rrd")
+    closed.close()
     with pytest.raises(RuntimeError, match="closed"):
-        rec.log_text("metrics", "late")
+        closed.log_text("metrics", "late")
 
 
 @pytest.mark.parametrize("payload", [b"", b"RRF2", bytes(range(256)) * 4, "random"])
@@ -169,48 +164,36 @@ def test_read_recording_rejects_non_recordings(tmp_path: Path, payload: bytes | 
         read_recording(path)
 
 
-def test_read_recording_rejects_truncated_file(tmp_path: Path) -> None:
+def test_read_recording_rejects_truncated_and_missing_files(tmp_path: Path) -> None:
     path = tmp_path / "run.rrd"
     with RunRecording(path) as rec:
         rec.log_series("signals/s", np.arange(3000.0), np.ones(3000))
-    data = path.read_bytes()
     cut = tmp_path / "cut.rrd"
-    cut.write_bytes(data[: len(data) // 2])
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     with pytest.raises(ValueError, match="not a valid Rerun recording"):
         read_recording(cut)
-
-
-def test_read_recording_missing_file(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="no Rerun recording"):
         read_recording(tmp_path / "nope.rrd")
+    assert read_recording(RunRecording(tmp_path / "empty.rrd").close()) == {}
 
 
-def test_empty_recording_reads_as_empty(tmp_path: Path) -> None:
-    assert read_recording(RunRecording(tmp_path / "run.rrd").close()) == {}
-
-
-@pytest.mark.parametrize(
-    ("call", "match"),
-    [
-        (lambda r: r.log_series("s", np.arange(3.0), np.arange(4.0)), "equal length"),
-        (lambda r: r.log_series("s", np.arange(3.0), np.ones((2, 3))), "1-D"),
-        (lambda r: r.log_series("s", np.array([0.0, np.nan]), np.ones(2)), "finite"),
-        (lambda r: r.log_series("s", np.array([0.0, 1e10]), np.ones(2)), r"\|t\|"),
-        (lambda r: r.log_series("s", np.arange(2.0), np.ones(2) * 1j), "real"),
-        (lambda r: r.log_series("", np.arange(2.0), np.ones(2)), "non-empty path"),
-        (lambda r: r.log_series("__x", np.arange(2.0), np.ones(2)), "reserved"),
-        (lambda r: r.log_series_style("s"), "name, a color"),
-        (lambda r: r.log_series_style("s", color=(0, 0, 300)), "0..255"),
-        (lambda r: r.log_series_style("s", color=(0.5, 0.5, 0.5)), "0..255"),
-        (lambda r: r.log_bar_chart("b", np.array([1.0, np.nan])), "finite"),
-        (lambda r: r.log_bar_chart("b", np.ones((2, 2))), "1-D"),
-        (lambda r: r.log_image("i", np.ones((2, 3, 3))), r"\(ny, nx\)"),
-        (lambda r: r.log_image("i", np.ones((0, 3))), r"\(ny, nx\)"),
-        (lambda r: r.log_image("i", np.ones((2, 3)), cmap="nope"), "colormap"),
-        (lambda r: r.log_image("i", np.ones((2, 3)), t=float("nan")), "finite"),
-        (lambda r: r.log_image("i", np.ones((2, 3)) * 1j), "real"),
-    ],
-)
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda r: r.log_series("s", np.arange(3.0), np.arange(4.0)), "equal length"),
+    (lambda r: r.log_series("s", np.arange(3.0), np.ones((2, 3))), "1-D"),
+    (lambda r: r.log_series("s", np.array([0.0, np.nan]), np.ones(2)), "finite"),
+    (lambda r: r.log_series("s", np.array([0.0, 1e19]), np.ones(2)), r"\|t\|"),
+    (lambda r: r.log_series("s", np.arange(2.0), np.ones(2) * 1j), "real"),
+    (lambda r: r.log_series("", np.arange(2.0), np.ones(2)), "non-empty path"),
+    (lambda r: r.log_series("__x", np.arange(2.0), np.ones(2)), "reserved"),
+    (lambda r: r.log_series_style("s"), "name, a color"),
+    (lambda r: r.log_series_style("s", color=(0, 0, 300)), "0..255"),
+    (lambda r: r.log_states("p", [0.0], ["a"], {}), "no style"),
+    (lambda r: r.log_image("i", np.ones((2, 3, 3))), r"\(ny, nx\)"),
+    (lambda r: r.log_image("i", np.ones(4)), r"\(ny, nx\)"),
+    (lambda r: r.log_image("i", np.ones((2, 3)), cmap="nope"), "colormap"),
+    (lambda r: r.log_image("i", np.ones((2, 3)), limits=(1.0, 1.0)), "increasing"),
+    (lambda r: r.log_image("i", np.ones((2, 3)), t=float("nan")), "finite"),
+])
 def test_invalid_inputs_raise(tmp_path: Path, call, match: str) -> None:
     with RunRecording(tmp_path / "run.rrd") as rec:
         with pytest.raises(ValueError, match=match):
@@ -225,34 +208,159 @@ def test_invalid_paths(tmp_path: Path) -> None:
         RunRecording(tmp_path / "missing_dir" / "run.rrd")
 
 
-def test_default_blueprint_variants(tmp_path: Path) -> None:
-    full = default_blueprint(
-        {"signals": ["signals/s"], "y1": ["observer/y1/true", "observer/y1/estimated"]},
-        [f"pod/modes/{i}" for i in range(5)],
-        ["pod/eigenvalues"],
-        text_entities=["metrics"],
-        image_columns=3,
-    )
-    only_series = default_blueprint({"signals": ["signals/s"]}, [], [], text_entities=[])
-    only_images = default_blueprint({}, ["pod/modes/0"], [])
-    for bp in (full, only_series, only_images):
-        assert isinstance(bp, rrb.Blueprint)
+# ---- plots in a 2-D view ------------------------------------------------------------------------------------
+
+
+def test_frame_maps_data_onto_its_rectangle_and_log_axes_by_decade() -> None:
+    f = P.Frame((0.0, 10.0), (-1.0, 1.0), left=5.0, top=2.0, width=100.0, height=40.0)
+    np.testing.assert_allclose(f.scene([0.0, 10.0, 5.0], [-1.0, 1.0, 0.0]), [[5, 42], [105, 2], [55, 22]])
+    g = P.Frame((0.0, 1.0), (1e-6, 1.0), height=60.0, log_y=True)
+    np.testing.assert_allclose(g.scene([0.0, 0.0], [1e-6, 1e-3])[:, 1], [60.0, 30.0], rtol=1e-6)
+    assert np.isnan(g.scene([0.0], [0.0])[0, 1])  # no place for 0 on a log axis
+    with pytest.raises(ValueError, match="log axis"):
+        P.Frame((0.0, 1.0), (0.0, 1.0), log_y=True)
+    with pytest.raises(ValueError, match="increasing"):
+        P.Frame((1.0, 1.0), (0.0, 1.0))
+
+
+@pytest.mark.parametrize(("lo", "hi"), [(0.0, 1100.0), (-11.7, 11.7), (150.0, 950.0), (0.003, 0.0071)])
+def test_nice_ticks_are_round_inside_and_few(lo: float, hi: float) -> None:
+    ticks = P.nice_ticks(lo, hi)
+    assert 2 <= ticks.size <= 7 and ticks.min() >= lo and ticks.max() <= hi
+    steps = np.diff(ticks)
+    np.testing.assert_allclose(steps, steps[0])
+    mantissa = steps[0] / 10 ** np.floor(np.log10(steps[0]))
+    assert min(abs(mantissa - m) for m in (1, 2, 2.5, 5)) < 1e-9
+    np.testing.assert_array_equal(P.decade_ticks(1e-15, 2.0), 10.0 ** np.arange(-15, 1, 3))
+    assert P.tick_label(1e-12, log=True) == "10⁻¹²" and P.tick_label(0.25) == "0.25"
+
+
+def test_resample_rows_is_exact_on_linear_profiles() -> None:
+    y = np.array([0.0, 0.1, 0.5, 2.0, 10.0, 40.0])  # clustered at the wall, like the solver's grid
+    field = 3.0 * y[:, None] + np.arange(4.0)[None, :]
+    y_new = np.linspace(0.0, 10.0, 48)
+    np.testing.assert_allclose(P.resample_rows(field, y, y_new), 3.0 * y_new[:, None] + np.arange(4.0))
+
+
+def test_curves_keep_their_data_and_leave_the_frame_out(tmp_path: Path) -> None:
+    f = P.Frame((0.0, 1.0), (0.0, 1.0))
+    x = np.linspace(0.0, 1.0, 11)
+    y = np.where(x > 0.5, 2.0, x)  # the right half is above the frame: not drawn
     with RunRecording(tmp_path / "run.rrd") as rec:
-        for bp in (full, only_series, only_images):
-            rec.send_blueprint(bp)
-    assert len(RrdReader(tmp_path / "run.rrd").blueprints()) == 3  # one blueprint store per send; the last is active
+        P.draw_axes(rec, "plot/axes", f, x_label="x", y_label="y")
+        P.draw_curve(rec, "plot/curve", f, x, y)
+    (batch,) = [c.to_record_batch() for c in RrdReader(tmp_path / "run.rrd").stream() if c.entity_path == "/plot/curve"]
+    (strips,) = batch.column("LineStrips2D:strips").to_pylist()
+    assert len(strips) == 1 and len(strips[0]) == 6  # x = 0 ... 0.5
+    np.testing.assert_allclose(batch.column("y").to_pylist()[0], y)  # the data, not scene coordinates
+    info = read_recording_info(tmp_path / "run.rrd")
+    assert info.ranges["plot/curve"] == [(0.0, 1.0, "y axis")]
+    assert {"plot/axes/frame", "plot/axes/x_ticks", "plot/axes/y_ticks", "plot/axes/names"} <= set(info.rows)
 
 
-@pytest.mark.parametrize(
-    ("args", "kwargs", "match"),
-    [
-        (({}, [], []), {"text_entities": []}, "nothing to show"),
-        (({"signals": []}, [], []), {}, "non-empty list"),
-        (({"signals": "signals/s"}, [], []), {}, "non-empty list"),
-        (({"": ["signals/s"]}, [], []), {}, "non-empty view names"),
-        (({}, ["a"], []), {"image_columns": 0}, "image_columns"),
-    ],
-)
-def test_default_blueprint_rejects_bad_layouts(args: tuple, kwargs: dict, match: str) -> None:
-    with pytest.raises(ValueError, match=match):
-        default_blueprint(*args, **kwargs)
+# ---- the recordings of the tasks ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def gl_result(tmp_path_factory):
+    """One Ginzburg–Landau observer task (seconds), with fields at three instants."""
+    from dynobs.pipeline import run_observer_task
+    from dynobs.run import prepare
+    from tests.conftest import compose
+
+    cache = tmp_path_factory.mktemp("cache")
+    cfg, _, plan = prepare(compose(["solver=ginzburg_landau", f"data.cache_dir={cache}",
+                                    "validation.fields_at=[110,200,300]"]))
+    return cfg, run_observer_task(cfg, plan)
+
+
+def test_observer_recording_on_ginzburg_landau(gl_result, tmp_path: Path) -> None:
+    cfg, res = gl_result
+    path = observer_recording(cfg, res, tmp_path / "run.rrd", run_identity(tmp_path, "observer", "ginzburg_landau"))
+    info = read_recording_info(path)
+    assert info.application_id == "dynobs observer ginzburg_landau"
+    assert info.timelines == {"t×10": "sequence"}  # t = 0, 0.5, ..., 1100 read as 10 t
+    assert info.time_range["t×10"] == (0, 11000)
+    n_val = int(round((1100 - 100) / 0.5)) + 1  # samples from validation.t_start to the end
+    for e in ("energy", "y1", "y10", "cp"):
+        assert info.rows[f"observer/{e}/true"] == info.rows[f"observer/{e}/estimated"] == n_val
+    assert info.rows["signals/s"] == 2201
+    assert info.rows["observer/phase"] == 4  # no estimate, transient, FIT window, after it
+    assert info.rows["fields/true"] == info.rows["fields/estimated"] == 3  # one curve per instant
+    # one scale for truth and estimate: the y axis of the 1-D fields, ±1.15 max|true|
+    (lo, hi, kind), = info.ranges["fields/true"]
+    assert info.ranges["fields/estimated"] == [(lo, hi, kind)] and kind == "y axis" and lo == -hi
+    vmax = max(np.abs(res.learn.grid.to_fields(f[1])[0]).max() for f in res.fields)
+    assert hi == pytest.approx(1.15 * vmax)
+    assert {f"pod/modes/{j}" for j in range(1, 5)} <= set(info.rows) and "pod/eigenvalues" in info.rows
+    names = info.view_names
+    assert None not in names and not any("container" in n.lower() for n in names)
+    assert {"Re q(x) at t = 110: simulation, observer", "Re q(x) at t = 300: simulation, observer"} <= set(names)
+    assert any(n.startswith("observer from t = 100; FIT window [200, 1000]") for n in names)
+
+
+def test_a_sweep_job_writes_signals_only_under_the_sweeps_id(gl_result, tmp_path: Path) -> None:
+    import dataclasses
+
+    cfg, res = gl_result
+    sweep_dir = tmp_path / "12-00-00_fig10_k_abc123"
+    job = sweep_dir / "3"
+    job.mkdir(parents=True)
+    (sweep_dir / "multirun.yaml").write_text(
+        "hydra:\n  overrides:\n    task: ['+sweep=fig10_k', 'solver=ginzburg_landau', 'pod.k=6,12']\n")
+    (job / "row.json").write_text(json.dumps({"run_id": "3-a1b2c3", "overrides":
+                                              "pod.k=12 ident.section=3 +sweep=fig10_k solver=ginzburg_landau"}))
+    ident = run_identity(job, "observer", "ginzburg_landau")
+    assert ident == Identity(sweep_application_id(sweep_dir), "3-a1b2c3", "pod.k=12 ident.section=3",
+                             ident.properties, sweep=True)
+    sweep_cfg = dataclasses.replace(cfg, tracking=dataclasses.replace(cfg.tracking, fields=False))
+    info = read_recording_info(observer_recording(sweep_cfg, res, job / "run.rrd", ident))
+    assert (info.application_id, info.name) == ("dynobs sweep 12-00-00_fig10_k_abc123", "pod.k=12 ident.section=3")
+    assert set(info.rows) == {"signals/s", "observer/energy/true", "observer/energy/estimated", "observer/cp/true",
+                              "observer/cp/estimated", "observer/phase", "metrics/observer", "metrics/all"}
+    assert any(n.startswith("sweep.rrd: FIT of E") for n in info.view_names)  # room for the sweep's curves
+    full = observer_recording(cfg, res, tmp_path / "full.rrd", run_identity(tmp_path, "observer"))
+    assert (job / "run.rrd").stat().st_size < 0.7 * full.stat().st_size
+
+
+def test_sweep_recording_draws_figure_10(tmp_path: Path) -> None:
+    k = np.repeat([10, 20, 40], 3)
+    fit = np.array([60.0, 62.0, 64.0, 90.0, 91.0, 92.0, 93.0, 93.5, 94.0])
+    df = pd.DataFrame({"pod.k": k, "fit_energy": fit, "status": "ok", "run_dir": [f"/s/{i}" for i in range(9)],
+                       "overrides": [f"pod.k={a} ident.section={i % 3}" for i, a in enumerate(k)]})
+    summary = df.groupby("pod.k").agg(fit_energy_mean=("fit_energy", "mean"), fit_energy_std=("fit_energy", "std"),
+                                      n_jobs=("fit_energy", "size")).reset_index()
+    summary["n_failed"] = summary["n_diverged"] = 0
+    ident = Identity(sweep_application_id(tmp_path), "sweep-x", "sweep x")
+    info = read_recording_info(sweep_recording(tmp_path / "sweep.rrd", df, summary, ["pod.k"], ident))
+    assert info.application_id == f"dynobs sweep {tmp_path.name}"
+    assert info.rows["sweep/fig10/mean"] == info.rows["sweep/fig10/std"] == info.rows["sweep/fig10/jobs"] == 1
+    reader = RrdReader(tmp_path / "sweep.rrd")
+    (mean,) = [c.to_record_batch() for c in reader.stream() if c.entity_path == "/sweep/fig10/mean"]
+    np.testing.assert_allclose(mean.column("x").to_pylist()[0], [10, 20, 40])
+    np.testing.assert_allclose(mean.column("y").to_pylist()[0], [62.0, 91.0, 93.5])
+    (std,) = [c.to_record_batch() for c in reader.stream() if c.entity_path == "/sweep/fig10/std"]
+    np.testing.assert_allclose(np.array(std.column("hi").to_pylist()[0]) - std.column("lo").to_pylist()[0],
+                               2 * summary["fit_energy_std"].to_numpy())
+    assert "Fig. 10: FIT of E against k (POD modes), mean ± std" in info.view_names
+
+
+def test_stability_recording_draws_figures_2_and_3(tmp_path: Path) -> None:
+    from dynobs.pipeline import StabilityResult
+    from dynobs.stability.blasius import run_stability_analysis
+    from dynobs.stability.config import StabilityConfig
+
+    cfg = StabilityConfig(n_stations=3, n_dispersion=15, n_cheb=50)  # ~2 s; Re_c still 519.06
+    a = run_stability_analysis(cfg)
+    res = StabilityResult(a, {"re_crit": a.re_crit, "group_velocity": a.group_velocity})
+    info = read_recording_info(stability_recording(res, tmp_path / "run.rrd",
+                                                   run_identity(tmp_path, "stability")))
+    assert info.application_id == "dynobs stability" and info.timelines == {}
+    n_disp = len(a.dispersion)
+    assert {"stability/neutral_curve/branch_I", "stability/neutral_curve/branch_II"} <= set(info.rows)
+    assert {f"stability/growth/{i}" for i in range(n_disp)} <= set(info.rows)
+    assert {f"stability/dispersion/{i}" for i in range(n_disp)} <= set(info.rows)
+    reader = RrdReader(tmp_path / "run.rrd")
+    (lo,) = [c.to_record_batch() for c in reader.stream() if c.entity_path == "/stability/neutral_curve/branch_I"]
+    np.testing.assert_allclose(lo.column("y").to_pylist()[0], a.omega_lo_curve)
+    assert any(n.startswith("Fig. 2: neutral curve") for n in info.view_names)

@@ -50,7 +50,8 @@ def write_observer_artefacts(cfg: RunConfig, res: ObserverResult, run_dir: Path)
         F.save(fo.fig12_mode_energy(learn.grid, pr.pod.weights, pr.pod.modes, [1, 10, 22, 24], x_s),
                run_dir / "fig12_mode_energy.png")
     if cfg.tracking.rerun:
-        recordings.observer_recording(cfg, res, run_dir / "run.rrd", recording_id=run_dir.name)
+        ident = recordings.run_identity(run_dir, "observer", cfg.solver.name)
+        recordings.observer_recording(cfg, res, run_dir / "run.rrd", ident)
     write_report(run_dir / "report.md", observer_numbers(res.metrics, "this run"), title=run_dir.name,
                  solver_name=cfg.solver.name, figures=sorted(run_dir.glob("fig*.png")))
 
@@ -68,7 +69,7 @@ def write_stability_artefacts(cfg: RunConfig, res: StabilityResult, run_dir: Pat
         "omega_lo": a.omega_lo_curve.tolist(), "omega_hi": a.omega_hi_curve.tolist(),
     })
     if cfg.tracking.rerun:
-        recordings.stability_recording(res, run_dir / "run.rrd", recording_id=run_dir.name)
+        recordings.stability_recording(res, run_dir / "run.rrd", recordings.run_identity(run_dir, "stability"))
     write_report(run_dir / "report.md", stability_numbers(res.metrics, "this run"), title=run_dir.name,
                  figures=sorted(run_dir.glob("fig*.png")))
 
@@ -81,7 +82,7 @@ def write_verify_artefacts(cfg: RunConfig, res: VerifyResult, run_dir: Path) -> 
         for name, fig in plot_verification(res.result).items():
             F.save(fig, run_dir / f"verify_{name}.png")
     if cfg.tracking.rerun:
-        recordings.verify_recording(res, run_dir / "run.rrd", recording_id=run_dir.name)
+        recordings.verify_recording(res, run_dir / "run.rrd", recordings.run_identity(run_dir, "verify_solver"))
 
 
 def write_sweep_artefacts(sweep_dir: Path, df: pd.DataFrame, summary: pd.DataFrame, keys: list[str]) -> None:
@@ -91,8 +92,10 @@ def write_sweep_artefacts(sweep_dir: Path, df: pd.DataFrame, summary: pd.DataFra
     if len(keys) == 1 and "fit_energy_mean" in summary and summary["fit_energy_mean"].notna().any():
         name = keys[0].split(".")[-1]
         F.save(plot_fig10(summary, keys[0]), sweep_dir / f"fig10_{name}.png")
+    ident = recordings.Identity(recordings.sweep_application_id(sweep_dir), f"sweep-{sweep_dir.name}",
+                                f"sweep {sweep_dir.name}", {"sweep_dir": str(sweep_dir), "swept": " ".join(keys)})
     try:
-        recordings.sweep_recording(sweep_dir / "sweep.rrd", summary, keys, recording_id=sweep_dir.name)
+        recordings.sweep_recording(sweep_dir / "sweep.rrd", df, summary, keys, ident)
     except Exception as exc:  # the recording is a view of the summary; never lose the summary for it
         log.warning("could not write %s: %s", sweep_dir / "sweep.rrd", exc)
 

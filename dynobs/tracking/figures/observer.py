@@ -75,8 +75,14 @@ def _as_field(grid: SnapshotGrid, v: np.ndarray, comp: int = 0) -> np.ndarray:
     return grid.to_fields(v)[comp]
 
 
-def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields):
-    """Fig. 9: streamwise velocity (first component), simulated vs recovered from s."""
+def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields, y_max: float = 10.0):
+    """Fig. 9: streamwise velocity (first component), simulated vs recovered from s (Eq. 4.2b).
+
+    2-D fields: every panel on one colour scale, ±max|u| of the simulated fields
+    over all instants, shown by one colour bar, so a weak estimate looks weak; the
+    wall-normal direction is cut at ``y_max`` (where the TS waves are). 1-D fields:
+    curves against x, simulation (black) and observer (red) on one axis per instant.
+    """
     n = len(times)
     if len(grid.shape) == 1:
         fig = new_figure((8, 2.2 * n))
@@ -90,18 +96,24 @@ def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields):
             ax.set_title(f"t = {tt:g}: simulation (black), observer (red)")
         axes[-1, 0].set_xlabel("x")
         return fig
-    fig = new_figure((11, 2.4 * n))
-    axes = fig.subplots(n, 2, squeeze=False)
+    fig = new_figure((11, 2.0 * n + 0.8))
+    axes = fig.subplots(n, 2, squeeze=False, sharex=True, sharey=True)
     ycoord, xcoord = grid.coords["y"], grid.coords["x"]
+    comp = grid.components[0]
+    trues = [_as_field(grid, f) for f in true_fields]
+    vmax = max(float(np.nanmax(np.abs(a))) for a in trues) or 1.0
+    mesh = None
     for i, tt in enumerate(times):
-        a = _as_field(grid, true_fields[i])
-        b = _as_field(grid, est_fields[i])
-        vmax = np.abs(a).max() or 1.0
-        for j, (f, lab) in enumerate(((a, "simulation"), (b, "observer"))):
+        for j, (f, lab) in enumerate(((trues[i], "simulation"), (_as_field(grid, est_fields[i]), "observer"))):
             ax = axes[i, j]
-            ax.pcolormesh(xcoord, ycoord, f, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
-            ax.set_ylim(0, min(ycoord.max(), 10))
-            ax.set_title(f"u at t = {tt:g} ({lab})")
+            mesh = ax.pcolormesh(xcoord, ycoord, f, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+            ax.set_ylim(0, min(ycoord.max(), y_max))
+            ax.set_title(f"{comp} at t = {tt:g} ({lab})", fontsize=9)
+        axes[i, 0].set_ylabel("y")
+    for ax in axes[-1]:
+        ax.set_xlabel("x")
+    fig.colorbar(mesh, ax=axes, orientation="horizontal", fraction=0.06, pad=0.12 / n, aspect=50,
+                 label=f"{comp} (one scale for all panels: ±{vmax:.3g})")
     return fig
 
 
