@@ -189,6 +189,14 @@ def make_plan(cfg: RunConfig) -> Plan:
             f"ident.past_horizon={i.past_horizon} must be >= the model order {order} "
             "(past-input instruments need p * n_inputs >= order)"
         )
+    p_min = order if i.past_horizon is None else i.past_horizon  # the shortest past horizon the run can use
+    rows = p_min * (1 + (order if i.instruments == "past_inputs_outputs" else 0)) + i.future_horizon
+    if i.n_snap - p_min - i.future_horizon + 1 <= rows:  # Hankel columns <= rows: see dynobs.ident
+        raise ValueError(
+            f"ident.n_snap={i.n_snap} samples are too few for ident.future_horizon={i.future_horizon} and a "
+            f"past horizon of {p_min}: need n_snap > {rows + p_min + i.future_horizon - 1}; raise ident.n_snap "
+            "or shorten the horizons"
+        )
     v = cfg.validation
     v.validate(t_test_end)
     lo, hi = v.window

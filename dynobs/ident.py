@@ -50,6 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from .checks import require_finite
+
 log = logging.getLogger(__name__)
 
 INSTRUMENTS = ("past_inputs", "past_inputs_outputs")
@@ -77,6 +79,7 @@ class IdentConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``ident.*`` key of an invalid value."""
+        require_finite(self, "ident")
         if self.method not in METHODS:
             raise ValueError(f"ident.method={self.method!r} is not one of {sorted(METHODS)}")
         if self.instruments not in INSTRUMENTS:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import shutil
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -25,14 +26,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from filelock import FileLock
 
 from . import ident as ident_mod
 from . import observer as obs
 from . import pod as pod_mod
 from . import validation as val
 from .config import Plan, RunConfig, make_plan
-from .data import Dataset, cached_dataset, config_hash, save_npz_atomic
+from .data import Dataset, cached_dataset, cached_entry, config_hash, publish, write_json_atomic
 from .paper import PAPER, STABILITY_KEYS
 from .progress import progress
 from .solver import get_solver
@@ -64,37 +64,36 @@ def solver_key(cfg: RunConfig, seed: int, n_time: int) -> dict[str, Any]:
 
 
 def get_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
-    """Learning and testing datasets, simulated once and cached (content-addressed)."""
+    """Learning and testing datasets, simulated once and cached (content-addressed, checked on every load)."""
     solver = get_solver(cfg.solver.name)
     out = []
     for role, seed, n in (("learn", cfg.data.seed_learn, plan.n_learn), ("test", cfg.data.seed_test, plan.n_test)):
         key = solver_key(cfg, seed, n)
+        what = f"{'learning' if role == 'learn' else 'testing'} dataset (data.seed_{role}={seed})"
 
         def make(path: Path, seed=seed, n=n) -> None:
             rng = np.random.default_rng(seed)
             solver.simulate(cfg.solver, n_time=n, rng=rng, path=path, progress=cfg.progress)
 
-        ds = cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}")
+        ds = cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}", what=what)
         _check_finite_once(ds, key=f"data ({role} run, seed {seed})")
         out.append(ds)
     return out[0], out[1]
 
 
 def _check_finite_once(ds: Dataset, *, key: str) -> None:
-    """NaN/Inf check of a dataset, remembered by a marker file so that sweep jobs
-    sharing the dataset do not read gigabytes of snapshots each."""
-    marker = ds.path / "finite.ok" if ds.path is not None else None
-    if marker is not None and marker.exists():
-        return
-    ds.check_finite(key=key)
-    if marker is not None:
-        try:
-            marker.touch()
-        except OSError:  # a read-only dataset: check every time
-            pass
+    """NaN/Inf check of the sensor signals (every time; they are small). The snapshots were
+    checked in full once, when the dataset was sealed, and are checked again whenever their
+    file changes (:func:`dynobs.data.integrity.check_entry`), so sweep jobs sharing a dataset
+    do not each read gigabytes of snapshots."""
+    for name, sig in {"s": ds.s, **ds.sensors}.items():
+        if not np.all(np.isfinite(sig)):
+            raise ValueError(f"{key}: sensor signal {name!r} contains NaN or Inf ({ds.path})")
 
 
 # ---- POD (§4.2) ---------------------------------------------------------------------------------
+
+POD_FORMAT = 2  #: 2: keyed by the content ids of the datasets, sealed with its own
 
 
 @dataclass(frozen=True)
@@ -110,35 +109,51 @@ class PODResult:
 
 
 def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_root: Path) -> PODResult:
-    """POD basis and coefficients, cached per (datasets, POD settings) with up to
-    max(pod.k, 100) modes so that jobs varying only k, N_snap or the section reuse them."""
+    """POD basis and coefficients, cached per (content of both datasets, POD settings) with up to
+    max(pod.k, 100) modes so that jobs varying only k, N_snap or the section reuse them.
+
+    The entry is keyed by the content ids of the datasets it was computed from, not by
+    their names, so a dataset that is re-simulated with other content gets a new POD.
+    """
     p = cfg.pod
     n_keep = min(max(p.k, 100), p.n_snap_pod)
-    key = {
-        "learn": learn.path.name if learn.path else None,
-        "test": test.path.name if test.path else None,
-        "n_snap_pod": p.n_snap_pod,
-        "dt": p.dt,
-        "t_start": p.t_start,
-    }
-    cache = cache_root / "pod"
-    cache.mkdir(parents=True, exist_ok=True)
-    f = cache / f"pod-{config_hash(key)}.npz"
-    with FileLock(str(f) + ".lock"):
-        if f.exists():
-            with np.load(f) as z:
-                if z["modes"].shape[1] >= p.k:
-                    res = PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"])
-                    return res.truncate(p.k)
+
+    def compute() -> PODResult:
         idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
         X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
         with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
             basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, n_keep=n_keep, progress=bar.update)
         del X
-        Yl = pod_mod.project(basis, learn.snapshots)  # Eq. (4.2a)
-        Yt = pod_mod.project(basis, test.snapshots)
-        save_npz_atomic(f, modes=basis.modes, eigenvalues=basis.eigenvalues, Y_learn=Yl, Y_test=Yt)
-    return PODResult(basis, Yl, Yt).truncate(p.k)
+        return PODResult(basis, pod_mod.project(basis, learn.snapshots),  # Eq. (4.2a)
+                         pod_mod.project(basis, test.snapshots))
+
+    if learn.content_id is None or test.content_id is None:  # datasets not from a store: nothing to key by
+        return compute().truncate(p.k)
+    key = {"learn": learn.content_id, "test": test.content_id, "n_snap_pod": p.n_snap_pod, "dt": p.dt,
+           "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT}
+    path = cache_root / "pod" / f"pod-{config_hash(key)}"
+
+    def build(path: Path) -> None:
+        partial = path.with_name(path.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir(parents=True)
+        r = compute()
+        np.savez(partial / "pod.npz", modes=r.pod.modes, eigenvalues=r.pod.eigenvalues, Y_learn=r.Y_learn,
+                 Y_test=r.Y_test)
+        write_json_atomic(partial / "key.json", key)
+        publish(partial, path, "pod", info={"n_modes": int(r.pod.modes.shape[1])})
+
+    def enough_modes(rec) -> str | None:
+        n = rec.info.get("n_modes", 0)
+        return None if n >= p.k else f"holds {n} modes, pod.k={p.k} asks for more"
+
+    rec = cached_entry(path, build, kind="pod", what="POD basis", accept=enough_modes)
+    if not rec.finite:
+        raise ValueError(f"the POD basis {path} holds NaN or Inf: the learning data are degenerate; "
+                         "check pod.n_snap_pod, pod.t_start and the solver.* config")
+    with np.load(path / "pod.npz") as z:
+        res = PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"])
+    return res.truncate(p.k)
 
 
 # ---- the observer task (§4) -------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from .checks import require_finite
 from .solver.spectral import trapezoid_weights
 
 log = logging.getLogger(__name__)
@@ -47,6 +48,7 @@ class PODConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``pod.*`` key of an invalid value."""
+        require_finite(self, "pod")
         if self.n_snap_pod < 2:
             raise ValueError(f"pod.n_snap_pod={self.n_snap_pod} must be >= 2")
         if not (math.isfinite(self.dt) and self.dt > 0):

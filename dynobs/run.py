@@ -85,13 +85,19 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
     """
     from omegaconf import OmegaConf
 
+    from .checks import require_finite
     from .config import check_known_keys, make_plan, validate_task
 
     try:
         tree = OmegaConf.to_container(dcfg, resolve=True)
         check_known_keys(tree)
+        require_finite(tree, "")  # before anything computes with a NaN
         cfg = OmegaConf.to_object(dcfg)
         validate_task(cfg)
+        if cfg.task == "stability":
+            cfg.stability.validate()
+        elif cfg.task == "verify_solver":
+            cfg.verify.validate()
         plan = make_plan(cfg) if cfg.task == "observer" else None
     except ConfigError:
         raise
@@ -122,7 +128,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     run time is recorded (``status: failed``, the traceback in ``error.txt`` and the
     log file) and re-raised; SIGTERM/SIGINT are recorded as ``status: killed``.
     """
-    from .tracking.tables import run_row
+    from .tracking.tables import process_start, run_row
 
     cfg, tree, plan = prepare(dcfg)
     if not TASKS:
@@ -134,10 +140,11 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
 
     row = run_row(tree, overrides, cfg.task)
     ident = {"run_id": run_dir.name + "-" + secrets.token_hex(3), "run_dir": str(run_dir),
-             "host": socket.gethostname(), "pid": os.getpid(),
+             "host": socket.gethostname(), "pid": os.getpid(), "pid_start": process_start(os.getpid()),
              "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
     write_json_atomic(run_dir / "row.json", {**row, **ident})
-    write_json_atomic(run_dir / "metrics.json", {"status": "running", "host": ident["host"], "pid": ident["pid"]})
+    write_json_atomic(run_dir / "metrics.json", {"status": "running", "host": ident["host"], "pid": ident["pid"],
+                                                 "pid_start": ident["pid_start"]})
     stem = Path(cfg.tracking.results_table)
     if table:
         _append(stem, {**row, **ident, "status": "running"})
@@ -157,6 +164,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
         metrics = dict(result.metrics)
         metrics["status"] = metrics.get("status", "ok")
         metrics["error"] = metrics.get("error", "")
+        log.info("writing the artefacts into %s", run_dir)
         task.artefacts(cfg, result, run_dir)
     except (Killed, KeyboardInterrupt) as exc:
         metrics = {**metrics, "status": "killed", "error": f"{type(exc).__name__} ({exc})" if str(exc) else type(exc).__name__}
@@ -167,13 +175,17 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
         _traceback_to_log_file(exc)
         raise
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-        metrics["seconds_total"] = time.perf_counter() - t0
-        clean = {k: _clean(v) for k, v in metrics.items()}
-        write_json_atomic(run_dir / "metrics.json", clean)
-        if table:
-            _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
+        if previous is not None:  # a second SIGTERM must not cut the final record short
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        try:
+            metrics["seconds_total"] = time.perf_counter() - t0
+            clean = {k: _clean(v) for k, v in metrics.items()}
+            write_json_atomic(run_dir / "metrics.json", clean)
+            if table:
+                _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
     return metrics
 
 

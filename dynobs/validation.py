@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .checks import require_finite
 from .observer import Observer, c_least_squares
 
 
@@ -30,6 +31,7 @@ class ValidationConfig:
 
     def validate(self, t_end: float) -> None:
         """Raise ``ValueError`` naming the ``validation.*`` key; ``t_end`` ends the testing run."""
+        require_finite(self, "validation")
         if not math.isfinite(self.t_start) or self.t_start < 0:
             raise ValueError(f"validation.t_start={self.t_start} must be a finite time >= 0")
         lo, hi = (list(self.window) + [None, None])[:2]

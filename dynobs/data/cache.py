@@ -1,14 +1,19 @@
-"""Atomic writes, content hashes and the content-addressed cache of simulated datasets.
+"""Atomic writes, content hashes and the content-addressed cache.
 
-The one copy of three things every stage that writes to disk needs:
+The one copy of what every stage that writes to disk needs:
 
 * :func:`atomic_path` — write to a temporary name next to the target, rename when
   complete (:func:`os.replace`), so a reader never sees a half-written file; with
   :func:`write_json_atomic`, :func:`save_npz_atomic`, :func:`write_text_atomic`;
 * :func:`config_hash` — a stable short hash of a JSON-serialisable mapping
   (keys sorted), which names cache entries;
-* :func:`cached_dataset` — a dataset simulated once per key, under a file lock so
-  that parallel jobs asking for the same data simulate it once.
+* :func:`cached_entry` — an entry (a directory named by the hash of what it was computed
+  from) that is built once, under a file lock so that parallel jobs asking for it build
+  it once, and checked against its content id (:mod:`dynobs.data.integrity`) every time
+  it is opened. A sound entry is read without a lock (a read-only cache is usable); a
+  damaged or incomplete one is rebuilt with a warning naming the file at fault, or, if
+  the cache cannot be written, refused with one line saying which file and how to
+  rebuild it. :func:`cached_dataset` is the entry of a simulated dataset.
 """
 
 from __future__ import annotations
@@ -17,13 +22,17 @@ import hashlib
 import json
 import logging
 import os
+import secrets
+import shutil
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from filelock import FileLock
+from filelock import FileLock, Timeout
+
+from .integrity import DamagedEntry, Record, check_entry, seal
 
 log = logging.getLogger(__name__)
 
@@ -82,14 +91,146 @@ def save_npz_atomic(path: Path | str, **arrays: np.ndarray) -> None:
         np.savez(tmp, **arrays)
 
 
+
+
+class CacheUnusable(RuntimeError):
+    """A cache entry that is missing or damaged and cannot be (re)built here (one line)."""
+
+
+def publish(partial: Path | str, path: Path | str, kind: str, info: dict | None = None) -> Record:
+    """Seal the complete build ``partial`` (content id written last) and rename it to ``path``."""
+    rec = seal(partial, kind, info)
+    os.replace(partial, path)
+    return Record(Path(path), rec.kind, rec.content_id, rec.files, rec.info)
+
+
+def discard(path: Path | str) -> None:
+    """Remove an entry: renamed aside first (atomic; readers holding its files keep them), then deleted."""
+    path = Path(path)
+    aside = path.with_name(f"{path.name}.discarded-{os.getpid()}-{secrets.token_hex(3)}")
+    os.replace(path, aside)
+    if aside.is_dir():
+        shutil.rmtree(aside, ignore_errors=True)
+    else:
+        aside.unlink(missing_ok=True)
+
+
+def _writable(directory: Path) -> str | None:
+    """None if entries can be built in ``directory``, else why not."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    if not os.access(directory, os.W_OK):
+        return "read-only file system" if os.statvfs(directory).f_flag & os.ST_RDONLY else "permission denied"
+    return None
+
+
+@contextmanager
+def _build_lock(path: Path, what: str) -> Iterator[None]:
+    """The lock of one entry; says so when it waits for another process."""
+    lock = FileLock(str(path.with_name(path.name + ".lock")))
+    try:
+        lock.acquire(timeout=2.0)
+    except Timeout:
+        log.info("waiting for another process that is building %s %s", what, path)
+        lock.acquire()
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def _open_sound(path: Path, kind: str, accept: Callable[[Record], str | None] | None
+                ) -> tuple[Record | None, str | None, bool]:
+    """(record, None, False) for a sound accepted entry, else (None, why it must be built, damaged?)."""
+    try:
+        rec = check_entry(path, kind)
+        why = accept(rec) if rec is not None and accept is not None else None
+    except DamagedEntry as exc:
+        return None, f"{exc.file}: {exc.reason}", True
+    if rec is None or why is not None:
+        return None, why, False
+    return rec, None, False
+
+
+def cached_entry(
+    path: Path | str,
+    build: Callable[[Path], Any],
+    *,
+    kind: str,
+    what: str,
+    key: str = "data.cache_dir",
+    accept: Callable[[Record], str | None] | None = None,
+) -> Record:
+    """The sound entry at ``path``, built by ``build(path)`` if it is absent, damaged or not accepted.
+
+    Parameters
+    ----------
+    path : path
+        The entry directory (its name: a label and the hash of what determines it).
+    build : callable(path)
+        Leaves a sealed entry at ``path`` (usually: writes ``<path>.partial`` and calls
+        :func:`publish`).
+    kind : str
+        ``dataset``, ``pod`` or ``impulse`` (:mod:`dynobs.data.integrity`).
+    what : str
+        What the entry is, for messages ("learning dataset").
+    key : str
+        The config key that places the cache, for messages.
+    accept : callable(Record) -> str or None, optional
+        Why a sound entry does not serve (e.g. it holds too few POD modes), or None if it
+        does; an entry that does not serve is rebuilt. It may raise ``DamagedEntry``.
+
+    Returns
+    -------
+    Record
+        Of the checked entry.
+
+    Raises
+    ------
+    CacheUnusable
+        If the entry must be built but its directory cannot be written.
+    """
+    path = Path(path)
+    rec, problem, _ = _open_sound(path, kind, accept)
+    if rec is not None:
+        return rec  # no lock needed to read a sound entry
+    why_not = _writable(path.parent)
+    if why_not is not None:
+        if problem is not None:
+            raise CacheUnusable(
+                f"{what} {path} is not usable ({problem}) and cannot be rebuilt: {path.parent} is not "
+                f"a writable directory ({why_not}); make it writable and rerun (it is rebuilt automatically), "
+                f"or set {key} to a writable directory")
+        raise CacheUnusable(f"{what} {path} is not in the cache and cannot be made: {path.parent} is not "
+                            f"a writable directory ({why_not}); set {key} to a writable directory")
+    with _build_lock(path, what):
+        rec, problem, damaged = _open_sound(path, kind, accept)  # another process may have built it meanwhile
+        if rec is not None:
+            return rec
+        if path.exists():
+            if damaged:
+                log.warning("%s %s is damaged or incomplete (%s); rebuilding it", what, path, problem)
+            else:
+                log.info("%s %s %s; rebuilding it", what, path, problem)
+            discard(path)
+        build(path)
+        rec = check_entry(path, kind)
+        if rec is None:
+            raise RuntimeError(f"building {what} left nothing at {path}")
+    return rec
+
+
 def cached_dataset(
     cache_dir: Path | str,
     key: Mapping[str, Any],
     make: Callable[[Path], Any],
     *,
     label: str = "dataset",
+    what: str = "dataset",
 ):
-    """Return the dataset addressed by ``key``, simulating it with ``make`` if absent.
+    """Return the dataset addressed by ``key``, simulating it with ``make`` if absent or damaged.
 
     Parameters
     ----------
@@ -99,28 +240,55 @@ def cached_dataset(
         Everything that determines the data: solver config, seed, length.
         Its hash names the directory; it is also stored as ``key.json``.
     make : callable(path)
-        Writes the dataset at ``path`` (with a :class:`dynobs.data.DatasetWriter`).
+        Writes the dataset at ``path`` with a :class:`dynobs.data.DatasetWriter`
+        (which seals it: content id written last).
     label : str
         Prefix of the directory name, for people browsing the cache.
+    what : str
+        What the dataset is, for messages.
+
+    Returns
+    -------
+    Dataset
+        With its ``content_id``.
+
+    Raises
+    ------
+    ValueError
+        If the simulation produced NaN or Inf (the entry is not kept).
 
     Notes
     -----
-    A per-dataset file lock makes concurrent callers wait for the first one
-    instead of simulating the same data twice.
+    A per-dataset file lock makes concurrent callers wait for the first one instead of
+    simulating the same data twice; a caller waiting for a killed one takes over (the
+    lock dies with its holder) and resumes from its checkpoint if the solver has one.
     """
     from .store import load_dataset
 
-    cache_dir = Path(cache_dir)
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    name = f"{label}-{config_hash(key)}"
-    path = cache_dir / name
-    if (path / "meta.json").exists():
-        return load_dataset(path)
-    with FileLock(str(cache_dir / f"{name}.lock")):
-        if not (path / "meta.json").exists():
-            log.info("simulating %s into %s", label, path)
-            make(path)
-            write_json_atomic(path / "key.json", dict(key))
-        else:
-            log.info("dataset %s appeared while waiting for its lock", path)
-    return load_dataset(path)
+    path = Path(cache_dir) / f"{label}-{config_hash(key)}"
+    want = json.loads(json.dumps(dict(key), sort_keys=True, default=_json_default))
+
+    def same_key(rec: Record) -> None:
+        try:
+            got = json.loads((rec.path / "key.json").read_text())
+        except (OSError, ValueError):
+            raise DamagedEntry(rec.path, "key.json", "missing or unreadable") from None
+        if got != want:
+            raise DamagedEntry(rec.path, "key.json", "is not the key this entry's name was made from")
+
+    def build(p: Path) -> None:
+        partial = p.with_name(p.name + ".partial")
+        partial.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(partial / "key.json", dict(key))  # sealed with the data
+        log.info("simulating %s into %s", what, p)
+        make(p)
+
+    rec = cached_entry(path, build, kind="dataset", what=what, accept=same_key)
+    if not rec.finite:
+        try:
+            discard(path)
+        except OSError:
+            pass
+        raise ValueError(f"{what}: the simulation produced NaN or Inf (in {', '.join(rec.nonfinite_files())}); "
+                         "the solver config is unstable or overflows: check solver.*")
+    return load_dataset(path, record=rec)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..checks import require_finite
+
 
 @dataclass
 class DataConfig:
@@ -31,6 +33,7 @@ class DataConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``data.*`` key of an invalid value."""
+        require_finite(self, "data")
         for key in ("learn_duration", "test_duration"):
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):

@@ -6,11 +6,14 @@ downstream friction sensor ``cp``, sensor arrays for LSE), velocity snapshots
 on a window with the quadrature weights of the energy inner product, and
 metadata. On disk it is a directory::
 
-    meta.json        solver name, dt, units, seed, config, shapes (written last)
+    meta.json        solver name, dt, units, seed, config, shapes
     signals.npz      t, s and every other sensor signal, float64
     grid.npz         weights, coordinates, sensor functionals on the snapshot vector
     snapshots.npy    (n_time, n_space) float32, time-major so that snapshots
                      stream to disk one after the other; read as a memmap
+    key.json         what determined the data (cache entries only)
+    content.json     sizes, hashes and finiteness of the files above, and the
+                     dataset's content id (:mod:`dynobs.data.integrity`), written last
 
 Conventions (stated once, used everywhere): signals are ``(n_time,)`` arrays
 or ``(n_signals, n_time)`` with time last; the snapshot matrix handed to the
@@ -19,12 +22,14 @@ view of the memmap: no copy, nothing loaded); a snapshot vector is laid out
 component-major, then the spatial grid in C order, i.e. it reshapes to
 ``(n_components, *grid_shape)``.
 
-Writing is atomic: a :class:`DatasetWriter` fills ``<name>.partial/`` and
+Writing is atomic: a :class:`DatasetWriter` fills ``<name>.partial/``, seals it
+(hashes every file, checks the arrays finite, writes ``content.json`` last) and
 renames it to ``<name>/`` only when complete, so a reader never sees a
-half-written dataset. :func:`cached_dataset` content-addresses simulated
-datasets by their solver config, seed and length under ``outputs/cache`` and
-serialises concurrent requests for the same dataset with a file lock, so two
-parallel sweep jobs simulate it once.
+half-written dataset; :func:`load_dataset` checks a dataset against its content id
+every time it opens it (cheaply: see :func:`dynobs.data.integrity.check_entry`).
+:func:`cached_dataset` content-addresses simulated datasets by their solver config,
+seed and length under ``outputs/cache`` and serialises concurrent requests for the
+same dataset with a file lock, so two parallel sweep jobs simulate it once.
 
 References
 ----------
@@ -46,10 +51,11 @@ from typing import Any
 import numpy as np
 
 from .cache import write_json_atomic
+from .integrity import CONTENT_FILE, Record, check_entry, seal
 
 log = logging.getLogger(__name__)
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: sealed with a content id
 
 
 @dataclass(frozen=True)
@@ -109,6 +115,9 @@ class Dataset:
         ``dt``, ``units``, ``seed``, ``solver`` and solver-specific entries.
     path : Path or None
         Directory the dataset was read from.
+    content_id : str or None
+        Content id of the files it was read from (:mod:`dynobs.data.integrity`);
+        what caches derived from the dataset are keyed by.
     """
 
     t: np.ndarray
@@ -120,6 +129,7 @@ class Dataset:
     sensor_ops: Mapping[str, np.ndarray] = field(default_factory=dict)
     meta: Mapping[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    content_id: str | None = None
 
     @property
     def dt(self) -> float:
@@ -164,10 +174,12 @@ class Dataset:
 class DatasetWriter:
     """Write a dataset atomically, snapshot chunks streamed to disk.
 
-    Use as a context manager; :meth:`commit` (called on a clean exit) renames
-    ``<path>.partial`` to ``<path>``. On an exception the partial directory
-    is kept only if ``keep_partial`` (a resumable solver checkpoints into it)
-    and is otherwise removed.
+    Use as a context manager; :meth:`commit` (called on a clean exit) seals
+    ``<path>.partial`` (content id written last) and renames it to ``<path>``. On an
+    exception the partial directory is kept only if ``keep_partial`` (a resumable
+    solver checkpoints into it) and is otherwise removed. Only a ``keep_partial``
+    writer resumes into an existing partial directory, and only if its arrays read
+    back with the right shape; otherwise it starts over (with a warning).
 
     Parameters
     ----------
@@ -211,31 +223,36 @@ class DatasetWriter:
         weights = np.asarray(weights, dtype=float)
         if weights.shape != (grid.n_space,):
             raise ValueError(f"weights have shape {weights.shape}, expected ({grid.n_space},)")
-        fresh = not (self.partial / "snapshots.npy").exists()
         self.partial.mkdir(parents=True, exist_ok=True)
         grid_arrays = {"weights": weights}
         grid_arrays.update({f"coord_{k}": np.asarray(v) for k, v in grid.coords.items()})
         grid_arrays.update({f"op_{k}": np.asarray(v, float) for k, v in (sensor_ops or {}).items()})
         np.savez(self.partial / "grid.npz", **grid_arrays)
-        shape = (self.n_time, grid.n_space)
-        if fresh:
-            self.snapshots = np.lib.format.open_memmap(
-                self.partial / "snapshots.npy", mode="w+", dtype=np.float32, shape=shape
-            )
-        else:  # resuming into an existing partial dataset
-            self.snapshots = np.load(self.partial / "snapshots.npy", mmap_mode="r+")
-            if self.snapshots.shape != shape:
-                raise ValueError(
-                    f"partial dataset {self.partial} has shape {self.snapshots.shape}, expected {shape}"
-                )
         self.signal_names = ("t", "s", *signal_names)
-        sig_file = self.partial / "signals_partial.npy"
-        if sig_file.exists():
+        shape = (self.n_time, grid.n_space)
+        sig_shape = (len(self.signal_names), self.n_time)
+        snap_file, sig_file = self.partial / "snapshots.npy", self.partial / "signals_partial.npy"
+        resumed = keep_partial and snap_file.exists() and self._resume(snap_file, sig_file, shape, sig_shape)
+        if not resumed:
+            for f in self.partial.glob("checkpoint*"):  # it belongs to discarded arrays
+                f.unlink()
+            self.snapshots = np.lib.format.open_memmap(snap_file, mode="w+", dtype=np.float32, shape=shape)
+            self.signals = np.lib.format.open_memmap(sig_file, mode="w+", dtype=np.float64, shape=sig_shape)
+
+    def _resume(self, snap_file: Path, sig_file: Path, shape: tuple, sig_shape: tuple) -> bool:
+        """Open the arrays of an interrupted write; False (with a warning) if they do not read back."""
+        try:
+            self.snapshots = np.load(snap_file, mmap_mode="r+")
             self.signals = np.load(sig_file, mmap_mode="r+")
-        else:
-            self.signals = np.lib.format.open_memmap(
-                sig_file, mode="w+", dtype=np.float64, shape=(len(self.signal_names), self.n_time)
-            )
+            got = (self.snapshots.shape, self.snapshots.dtype, self.signals.shape, self.signals.dtype)
+            if got != (shape, np.float32, sig_shape, np.float64):
+                raise ValueError(f"arrays of shape {got[0]}, {got[2]}, expected {shape}, {sig_shape}")
+        except (ValueError, OSError, EOFError) as exc:
+            log.warning("partial dataset %s cannot be resumed (%s); starting it over", self.partial, exc)
+            self.__dict__.pop("snapshots", None)
+            self.__dict__.pop("signals", None)
+            return False
+        return True
 
     def write(self, i0: int, snapshots: np.ndarray, signals: Mapping[str, np.ndarray]) -> None:
         """Write samples ``i0 .. i0+m-1``.
@@ -279,6 +296,8 @@ class DatasetWriter:
             "signal_names": list(self.signal_names[2:]),
         }
         write_json_atomic(self.partial / "meta.json", meta)
+        (self.partial / CONTENT_FILE).unlink(missing_ok=True)
+        seal(self.partial, "dataset")  # content id written last
         os.replace(self.partial, self.path)
         return self.path
 
@@ -292,13 +311,30 @@ class DatasetWriter:
             shutil.rmtree(self.partial, ignore_errors=True)
 
 
-def load_dataset(path: Path | str) -> Dataset:
-    """Open a dataset directory (snapshots memory-mapped, read-only)."""
+def load_dataset(path: Path | str, *, record: Record | None = None, full: bool = False) -> Dataset:
+    """Open a dataset directory (snapshots memory-mapped, read-only), checked against its content id.
+
+    Parameters
+    ----------
+    path : path
+    record : Record, optional
+        The result of a check just made by the caller (the check is not repeated).
+    full : bool
+        Check the snapshots in full (they are otherwise checked by size and time stamps).
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    dynobs.data.integrity.DamagedEntry
+        Naming the file at fault if the dataset is damaged, incomplete or has no content id.
+    """
     path = Path(path)
-    meta_file = path / "meta.json"
-    if not meta_file.exists():
-        raise FileNotFoundError(f"{path} is not a complete dataset (no meta.json)")
-    meta = json.loads(meta_file.read_text())
+    if record is None:
+        record = check_entry(path, "dataset", full=full)
+        if record is None:
+            raise FileNotFoundError(f"{path} is not a dataset (it does not exist)")
+    meta = json.loads((path / "meta.json").read_text())
     with np.load(path / "signals.npz") as f:
         sig = {k: f[k] for k in f.files}
     with np.load(path / "grid.npz") as f:
@@ -309,4 +345,4 @@ def load_dataset(path: Path | str) -> Dataset:
     snaps = np.load(path / "snapshots.npy", mmap_mode="r")
     t = sig.pop("t")
     s = sig.pop("s")
-    return Dataset(t, s, sig, snaps, g["weights"], grid, ops, meta, path)
+    return Dataset(t, s, sig, snaps, g["weights"], grid, ops, meta, path, record.content_id)

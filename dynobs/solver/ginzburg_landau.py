@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg as sla
 
+from ..checks import require_finite
 from ..data import DatasetWriter, SnapshotGrid
 from .spectral import chebyshev, trapezoid_weights
 from .base import TrueSystem
@@ -71,12 +72,23 @@ def input_sensor_x(cfg: Config) -> float:
 
 def validate(cfg: Config) -> None:
     """Raise ``ValueError`` naming the ``solver.*`` key of a bad parameter."""
+    require_finite(cfg, "solver")
     if cfg.dt <= 0:
         raise ValueError(f"solver.dt must be > 0, got {cfg.dt}")
-    if cfg.n_sub < 1:
-        raise ValueError(f"solver.n_sub must be >= 1, got {cfg.n_sub}")
-    if cfg.n_points < 16:
-        raise ValueError(f"solver.n_points must be >= 16, got {cfg.n_points}")
+    if not 1 <= cfg.n_sub <= 1000:
+        raise ValueError(f"solver.n_sub must lie in [1, 1000], got {cfg.n_sub}")
+    if not 16 <= cfg.n_points <= 1000:
+        raise ValueError(f"solver.n_points must lie in [16, 1000], got {cfg.n_points}")
+    if cfg.half_length <= 0:
+        raise ValueError(f"solver.half_length must be > 0, got {cfg.half_length}")
+    for key in ("sigma_w", "sigma_sensor"):
+        if getattr(cfg, key) <= 0:
+            raise ValueError(f"solver.{key} must be > 0 (a Gaussian width), got {getattr(cfg, key)}")
+    if cfg.mu2 >= 0:
+        raise ValueError(f"solver.mu2 must be < 0 (amplification decaying away from x = 0), got {cfg.mu2}")
+    if cfg.mu0 >= critical_mu0(cfg):
+        raise ValueError(f"solver.mu0={cfg.mu0} makes the flow globally unstable (a noise amplifier needs "
+                         f"mu0 < {critical_mu0(cfg):.4f} for these U, c_u, c_d, mu2); lower solver.mu0")
     lo, hi = (list(cfg.window) + [None, None])[:2]
     if lo is None or hi is None or not (-cfg.half_length < lo < hi < cfg.half_length):
         raise ValueError(
@@ -86,8 +98,8 @@ def validate(cfg: Config) -> None:
     for key in ("x_w", "x_s", "x_cp"):
         if not abs(getattr(cfg, key)) < cfg.half_length:
             raise ValueError(f"solver.{key}={getattr(cfg, key)} lies outside the domain")
-    if cfg.W < 0 or cfg.G < 0:
-        raise ValueError("solver.W and solver.G are variances and must be >= 0")
+    if cfg.W <= 0 or cfg.G < 0:
+        raise ValueError(f"solver.W must be > 0 and solver.G >= 0 (variances), got W={cfg.W}, G={cfg.G}")
 
 
 @dataclass(frozen=True)

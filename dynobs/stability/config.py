@@ -10,6 +10,8 @@ import math
 import numbers
 from dataclasses import dataclass, field
 
+from dynobs.checks import require_finite
+
 
 def check_positive(name: str, value: float) -> None:
     if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0.0):
@@ -75,6 +77,7 @@ class StabilityConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``stability.*`` key of an invalid value."""
+        require_finite(self, "stability")
         check_positive("stability.re_inlet", self.re_inlet)
         check_positive("stability.x_max", self.x_max)
         check_n_cheb(self.n_cheb, "stability.n_cheb")
@@ -121,6 +124,7 @@ class VerifyConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``verify.*`` key of an invalid value."""
+        require_finite(self, "verify")
         from dynobs.solver.blasius.config import GRID_PRESETS
 
         if self.grid not in GRID_PRESETS:

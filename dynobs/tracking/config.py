@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from dynobs.checks import require_finite
+
 
 @dataclass
 class TrackingConfig:
@@ -37,6 +39,7 @@ class TrackingConfig:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``tracking.*`` key of an invalid value."""
+        require_finite(self, "tracking")
         if len(self.field_stride) != 2 or min(self.field_stride) < 1:
             raise ValueError(f"tracking.field_stride={list(self.field_stride)} must be two integers >= 1 (y, x)")
         if self.n_mode_images < 0:

@@ -83,6 +83,18 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def process_start(pid: int) -> int | None:
+    """Start time of process ``pid`` (clock ticks since boot; Linux), or None if unknown.
+
+    Recorded with the pid of a run, so that a later process that reuses the pid (pids are
+    reused quickly in containers) is not taken for the run.
+    """
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def resolve_status(row: dict[str, Any]) -> str:
     """``row['status']``, with ``running`` read as ``incomplete`` when its process is gone."""
     status = row.get("status") or "incomplete"
@@ -90,6 +102,10 @@ def resolve_status(row: dict[str, Any]) -> str:
         pid = row.get("pid")
         if not isinstance(pid, (int, float)) or not _pid_alive(int(pid)):
             return "incomplete"
+        started = row.get("pid_start")
+        now = process_start(int(pid))
+        if isinstance(started, (int, float)) and now is not None and int(started) != now:
+            return "incomplete"  # the pid now belongs to another process
     return status
 
 

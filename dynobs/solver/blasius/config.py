@@ -30,6 +30,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
+from dynobs.checks import require_finite
+
 #: Grid presets. ``dx``: streamwise step (6th-order central differences);
 #: ``ny``: Chebyshev--Gauss--Lobatto points in y (mapped, half below y_half);
 #: ``dt_internal``: Crank--Nicolson step; ``hyperviscosity``: coefficient eps of the
@@ -240,6 +242,12 @@ def validate(cfg: Config) -> None:
     """Check ``cfg`` cheaply; raise ``ValueError`` naming the ``solver.*`` key at fault."""
     if cfg.name != "blasius":
         raise ValueError(f"solver.name={cfg.name!r}, expected 'blasius'")
+    require_finite(cfg, "solver")
+    for key in ("dx", "dt_internal"):
+        if getattr(cfg, key) is not None and getattr(cfg, key) <= 0:
+            raise ValueError(f"solver.{key}={getattr(cfg, key)} must be > 0 (or null for the preset)")
+    if cfg.forcing.amplitude == 0:
+        raise ValueError("solver.forcing.amplitude=0 would make every datum zero; it must be non-zero")
     for key in ("dt", "re", "x_length", "y_max", "y_half", "W", "checkpoint_seconds"):
         v = getattr(cfg, key)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -260,9 +268,9 @@ def validate(cfg: Config) -> None:
     if g.impulse_time < 10 * cfg.dt:
         raise ValueError(f"solver.impulse_time={g.impulse_time} must be >= 10*dt")
     f = cfg.fringe
-    if f.start > cfg.x_length + 1e-12 or f.length <= 0 or not 0 < f.rise <= f.length \
+    if not 0 <= f.start <= cfg.x_length + 1e-12 or f.length <= 0 or not 0 < f.rise <= f.length \
             or f.strength < 0:
-        raise ValueError(f"solver.fringe={f} needs start <= x_length, 0 < rise <= length, "
+        raise ValueError(f"solver.fringe={f} needs 0 <= start <= x_length, 0 < rise <= length, "
                          f"strength >= 0")
     for key in ("forcing", "actuator"):
         fc: GaussianForceConfig = getattr(cfg, key)
@@ -288,8 +296,9 @@ def validate(cfg: Config) -> None:
                              f"0 < x_start < x_end <= x_length - array_width")
     sn = cfg.snapshot
     if not (0 <= sn.x_min < sn.x_max <= cfg.x_length and 0 <= sn.y_min < sn.y_max <= cfg.y_max):
-        raise ValueError(f"solver.snapshot window ({sn.x_min}, {sn.x_max}) x ({sn.y_min}, "
-                         f"{sn.y_max}) must lie in (0, x_length) x (0, y_max)")
+        raise ValueError(f"solver.snapshot.x_min/x_max/y_min/y_max=({sn.x_min}, {sn.x_max}, {sn.y_min}, "
+                         f"{sn.y_max}) must satisfy 0 <= x_min < x_max <= x_length={cfg.x_length} and "
+                         f"0 <= y_min < y_max <= y_max={cfg.y_max}")
     if sn.stride_x < 1:
         raise ValueError(f"solver.snapshot.stride_x={sn.stride_x} must be >= 1")
 

@@ -33,9 +33,7 @@ References
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
-import os
 import time
 import warnings
 from collections.abc import Callable, Mapping
@@ -44,10 +42,9 @@ from pathlib import Path
 
 import numpy as np
 import scipy.fft as sfft
-from filelock import FileLock
 from numpy.typing import NDArray
 
-from dynobs.data import DatasetWriter, config_hash, save_npz_atomic, write_json_atomic
+from dynobs.data import DatasetWriter, cached_entry, config_hash, publish, save_npz_atomic, write_json_atomic
 from dynobs.progress import progress as progress_bar
 
 from .config import Config, config_dict, resolve_grid, validate
@@ -75,11 +72,14 @@ class ImpulseResponse:
         Sensor responses, rows in ``system.sensor_names`` order.
     tail_ratio : float
         max |h| over the last 5 % of lags / max |h| (snapshot entries).
+    content_id : str or None
+        Content id of the cache entry it was read from (None if not cached).
     """
 
     snapshots: NDArray
     signals: NDArray
     tail_ratio: float
+    content_id: str | None = None
 
 
 def system_key(cfg: Config) -> dict:
@@ -115,8 +115,10 @@ def impulse_response(system: BlasiusSystem, *, input: str = "w", cache_dir: Path
     input : str
         ``"w"``: the noise source F_w; ``"u"``: the actuator B_u.
     cache_dir : Path, optional
-        If given, the result is stored in (and reused from) a subdirectory named by the
-        hash of :func:`system_key`; the computation checkpoints there and resumes.
+        If given, the result is a cache entry (:func:`dynobs.data.cached_entry`) in a
+        subdirectory named by the hash of :func:`system_key`: computed once (checkpointed
+        in ``<name>.partial`` and resumed after an interruption), sealed with its content
+        id, checked every time it is read, and recomputed with a warning if damaged.
     progress : bool
     stepper : CrankNicolson, optional
         A factored stepper for ``system`` (built if absent).
@@ -131,21 +133,33 @@ def impulse_response(system: BlasiusSystem, *, input: str = "w", cache_dir: Path
     K = int(round(gp.impulse_time / cfg.dt))
     if cache_dir is None:
         return _compute_impulse(system, input, K, None, progress, stepper)
-    cache_dir = Path(cache_dir)
-    cache_dir.mkdir(parents=True, exist_ok=True)
     name = f"blasius-impulse-{input}-{config_hash(system_key(cfg))}"
-    final = cache_dir / name
-    with FileLock(str(cache_dir / f"{name}.lock")):
-        if not (final / "done.json").exists():
-            part = cache_dir / f"{name}.partial"
-            part.mkdir(exist_ok=True)
-            _compute_impulse(system, input, K, part, progress, stepper)
-            write_json_atomic(part / "done.json", system_key(cfg))
-            os.replace(part, final)
+    final = Path(cache_dir) / name
+
+    def build(path: Path) -> None:
+        part = path.with_name(f"{name}.partial")
+        part.mkdir(parents=True, exist_ok=True)
+        _compute_impulse(system, input, K, part, progress, stepper)
+        write_json_atomic(part / "done.json", system_key(cfg))
+        publish(part, path, "impulse")
+
+    rec = cached_entry(final, build, kind="impulse", what=f"impulse response ({input})", key="solver.impulse_cache")
+    if not rec.finite:
+        raise ValueError(f"impulse response {final} holds NaN or Inf: the discrete system is unstable; "
+                         "check solver.dt_internal, solver.dx and solver.hyperviscosity")
     snaps = np.load(final / "snapshots.npy", mmap_mode="r")
     sig = np.load(final / "signals.npy")
-    meta = json.loads((final / "done.json").read_text())
-    return ImpulseResponse(np.asarray(snaps), sig, float(_tail_ratio(snaps, meta)))
+    return ImpulseResponse(np.asarray(snaps), sig, float(_tail_ratio(snaps)), rec.content_id)
+
+
+def _load_checkpoint(ck: Path) -> dict | None:
+    """The arrays of a checkpoint, or None (with a warning) if it does not read back."""
+    try:
+        with np.load(ck) as c:
+            return {k: c[k] for k in c.files}
+    except (ValueError, OSError, EOFError) as exc:
+        log.warning("checkpoint %s is unreadable (%s); starting that computation over", ck, exc)
+        return None
 
 
 def _tail_ratio(snaps: NDArray, _meta: object = None) -> float:
@@ -167,16 +181,22 @@ def _compute_impulse(system: BlasiusSystem, input: str, K: int, part: Path | Non
         k0, psi = 0, np.zeros(system.n)
     else:
         fs, fg, ck = part / "snapshots.npy", part / "signals.npy", part / "checkpoint.npz"
-        if ck.exists():
+        shapes = ((K + 1, ns), (len(system.sensor_names), K + 1))
+        state = _load_checkpoint(ck) if ck.exists() else None
+        try:
+            if state is None:
+                raise FileNotFoundError("no checkpoint")
             snaps = np.load(fs, mmap_mode="r+")
             sig = np.load(fg, mmap_mode="r+")
-            with np.load(ck) as c:
-                k0, psi = int(c["k"]), c["psi"].copy()
+            if (snaps.shape, sig.shape) != shapes or state["psi"].shape != (system.n,):
+                raise ValueError(f"arrays of shape {snaps.shape}, {sig.shape}, expected {shapes}")
+            k0, psi = int(state["k"]), state["psi"].copy()
             log.info("resuming impulse response at lag %d/%d", k0, K)
-        else:
-            snaps = np.lib.format.open_memmap(fs, mode="w+", dtype=np.float64, shape=(K + 1, ns))
-            sig = np.lib.format.open_memmap(fg, mode="w+", dtype=np.float64,
-                                            shape=(len(system.sensor_names), K + 1))
+        except (ValueError, OSError, EOFError, KeyError) as exc:
+            if state is not None:
+                log.warning("partial impulse response %s cannot be resumed (%s); starting it over", part, exc)
+            snaps = np.lib.format.open_memmap(fs, mode="w+", dtype=np.float64, shape=shapes[0])
+            sig = np.lib.format.open_memmap(fg, mode="w+", dtype=np.float64, shape=shapes[1])
             k0, psi = 0, np.zeros(system.n)
     cn = stepper or CrankNicolson(system, gp.dt_internal)
     last = time.monotonic()
@@ -261,16 +281,15 @@ def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path |
                        signal_names=names[1:], sensor_ops=system.snap_ops, meta=meta,
                        keep_partial=True) as wr:
         ck = wr.partial / "checkpoint.npz"
-        state = None
-        if ck.exists():
-            with np.load(ck) as c:
-                state = {k: c[k] for k in c.files}
+        state = _load_checkpoint(ck) if ck.exists() else None
+        if state is not None:
             if str(state["noise_sha"]) != meta["noise_sha"] or str(state["method"]) != cfg.method:
                 raise ValueError(f"partial dataset {wr.partial} was written with another seed or "
                                  f"solver.method; delete it or use the same config and seed")
         if cfg.method == "impulse":
             ir = impulse_response(system, cache_dir=_impulse_cache_dir(cfg, path), progress=progress)
             wr.meta["impulse_tail_ratio"] = ir.tail_ratio
+            wr.meta["impulse_content_id"] = ir.content_id
             _write_convolution(wr, ir, w, g, n_spin, n_time, names, cfg, state, progress)
         else:
             _write_direct(wr, system, w, g, n_spin, n_time, names, cfg, state, progress)
