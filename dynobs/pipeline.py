@@ -147,12 +147,18 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
         n = rec.info.get("n_modes", 0)
         return None if n >= p.k else f"holds {n} modes, pod.k={p.k} asks for more"
 
-    rec = cached_entry(path, build, kind="pod", what="POD basis", accept=enough_modes)
-    if not rec.finite:
-        raise ValueError(f"the POD basis {path} holds NaN or Inf: the learning data are degenerate; "
-                         "check pod.n_snap_pod, pod.t_start and the solver.* config")
-    with np.load(path / "pod.npz") as z:
-        res = PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"])
+    def read() -> PODResult:
+        rec = cached_entry(path, build, kind="pod", what="POD basis", accept=enough_modes)
+        if not rec.finite:
+            raise ValueError(f"the POD basis {path} holds NaN or Inf: the learning data are degenerate; "
+                             "check pod.n_snap_pod, pod.t_start and the solver.* config")
+        with np.load(path / "pod.npz") as z:
+            return PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"])
+
+    try:
+        res = read()
+    except FileNotFoundError:  # swapped by a job that needed more modes, between the check and the read
+        res = read()
     return res.truncate(p.k)
 
 

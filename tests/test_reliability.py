@@ -399,3 +399,13 @@ def test_an_interrupted_impulse_response_resumes_bit_identically(impulse_ref, tm
     assert "resuming impulse response at lag" in caplog.text
     np.testing.assert_array_equal(ir.snapshots, snaps)
     np.testing.assert_array_equal(ir.signals, sig)
+
+
+@pytest.mark.slow
+def test_fault_injection_battery(tmp_path):
+    """benchmarks/fault_injection.py: 20+ faults, none gives an untrusted result, a lost run or a stuck cache."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "fault_injection.py"), "--workdir", str(tmp_path)],
+                       env=env, capture_output=True, text=True, timeout=7200)
+    rows = [ln for ln in r.stdout.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert r.returncode == 0 and len(rows) >= 20, r.stdout[-5000:] + r.stderr[-2000:]

@@ -69,3 +69,27 @@ def test_slurm_launcher_config_composes(compose_cfg):
     assert cfg.hydra.launcher._target_.endswith("SlurmLauncher")
     assert cfg.hydra.launcher.cpus_per_task == 1
     assert "ident.n_snap" in cfg.hydra.sweeper.params
+
+
+def test_a_running_row_reads_incomplete_once_its_process_is_gone_or_its_pid_reused(tmp_path):
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    from dynobs.tracking.tables import append_row, load_results, process_start
+
+    me = {"host": socket.gethostname(), "pid": os.getpid(), "pid_start": process_start(os.getpid())}
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    rows = {
+        "alive": me,
+        "reused": {**me, "pid_start": me["pid_start"] - 1},  # the pid now belongs to another process
+        "dead": {**me, "pid": int(dead.stdout)},
+        "elsewhere": {**me, "host": "another-node", "pid": int(dead.stdout)},  # cannot tell: still running
+    }
+    for rid, ident in rows.items():
+        append_row(tmp_path / "results", {"run_id": rid, "status": "running", **ident})
+    append_row(tmp_path / "results", {"run_id": "done", "status": "killed", **me})
+    got = load_results(tmp_path / "results").set_index("run_id")["status"].to_dict()
+    assert got == {"alive": "running", "reused": "incomplete", "dead": "incomplete", "elsewhere": "running",
+                   "done": "killed"}

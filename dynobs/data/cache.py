@@ -98,21 +98,36 @@ class CacheUnusable(RuntimeError):
 
 
 def publish(partial: Path | str, path: Path | str, kind: str, info: dict | None = None) -> Record:
-    """Seal the complete build ``partial`` (content id written last) and rename it to ``path``."""
+    """Seal the complete build ``partial`` (content id written last) and rename it to ``path``.
+
+    An entry already at ``path`` (one that holds too little) is swapped out only now, so
+    that readers keep using it while the new one is built.
+    """
     rec = seal(partial, kind, info)
+    path = Path(path)
+    aside = _rename_aside(path) if path.exists() else None
     os.replace(partial, path)
-    return Record(Path(path), rec.kind, rec.content_id, rec.files, rec.info)
+    if aside is not None:
+        _remove(aside)
+    return Record(path, rec.kind, rec.content_id, rec.files, rec.info)
+
+
+def _rename_aside(path: Path) -> Path:
+    aside = path.with_name(f"{path.name}.discarded-{os.getpid()}-{secrets.token_hex(3)}")
+    os.replace(path, aside)
+    return aside
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
 
 
 def discard(path: Path | str) -> None:
     """Remove an entry: renamed aside first (atomic; readers holding its files keep them), then deleted."""
-    path = Path(path)
-    aside = path.with_name(f"{path.name}.discarded-{os.getpid()}-{secrets.token_hex(3)}")
-    os.replace(path, aside)
-    if aside.is_dir():
-        shutil.rmtree(aside, ignore_errors=True)
-    else:
-        aside.unlink(missing_ok=True)
+    _remove(_rename_aside(Path(path)))
 
 
 def _writable(directory: Path) -> str | None:
@@ -209,12 +224,11 @@ def cached_entry(
         rec, problem, damaged = _open_sound(path, kind, accept)  # another process may have built it meanwhile
         if rec is not None:
             return rec
-        if path.exists():
-            if damaged:
-                log.warning("%s %s is damaged or incomplete (%s); rebuilding it", what, path, problem)
-            else:
-                log.info("%s %s %s; rebuilding it", what, path, problem)
+        if damaged and path.exists():
+            log.warning("%s %s is damaged or incomplete (%s); rebuilding it", what, path, problem)
             discard(path)
+        elif path.exists():  # sound but short: replaced when the new one is published
+            log.info("%s %s %s; rebuilding it", what, path, problem)
         build(path)
         rec = check_entry(path, kind)
         if rec is None:

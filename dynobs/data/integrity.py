@@ -46,6 +46,8 @@ CONTENT_FORMAT = 1
 #: files checked by size and time stamps between full checks (everything else is hashed on every load)
 BULK_FILES = ("snapshots.npy",)
 KINDS = ("dataset", "pod", "impulse")
+#: name prefixes of the state a resumable build keeps next to an entry's files (not content)
+BUILD_STATE = ("checkpoint", "signals_partial")
 _CHUNK = 1 << 25  # bytes read at a time when hashing a bulk file
 
 
@@ -198,7 +200,8 @@ def _content_id(kind: str, files: dict[str, dict]) -> str:
 
 def _entry_files(directory: Path) -> list[Path]:
     return sorted(p for p in directory.iterdir()
-                  if p.is_file() and p.name != CONTENT_FILE and ".tmp" not in p.name and not p.name.endswith(".lock"))
+                  if p.is_file() and p.name != CONTENT_FILE and ".tmp" not in p.name
+                  and not p.name.endswith(".lock") and not p.name.startswith(BUILD_STATE))
 
 
 def seal(directory: Path | str, kind: str, info: dict | None = None) -> Record:

@@ -282,9 +282,6 @@ class DatasetWriter:
         sig = {name: np.array(self.signals[j]) for j, name in enumerate(self.signal_names)}
         np.savez(self.partial / "signals.npz", **sig)
         del self.snapshots, self.signals
-        (self.partial / "signals_partial.npy").unlink()
-        for f in self.partial.glob("checkpoint*"):
-            f.unlink()
         meta = {
             **self.meta,
             "format_version": FORMAT_VERSION,
@@ -297,8 +294,10 @@ class DatasetWriter:
         }
         write_json_atomic(self.partial / "meta.json", meta)
         (self.partial / CONTENT_FILE).unlink(missing_ok=True)
-        seal(self.partial, "dataset")  # content id written last
+        seal(self.partial, "dataset")  # content id written last; the resume state is not content
         os.replace(self.partial, self.path)
+        for f in (self.path / "signals_partial.npy", *self.path.glob("checkpoint*")):  # kept until now: a
+            f.unlink(missing_ok=True)  # kill while sealing resumes instead of starting over
         return self.path
 
     def __enter__(self) -> DatasetWriter:

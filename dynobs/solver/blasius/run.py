@@ -142,6 +142,7 @@ def impulse_response(system: BlasiusSystem, *, input: str = "w", cache_dir: Path
         _compute_impulse(system, input, K, part, progress, stepper)
         write_json_atomic(part / "done.json", system_key(cfg))
         publish(part, path, "impulse")
+        (path / "checkpoint.npz").unlink(missing_ok=True)  # kept until now: a kill while sealing resumes at K
 
     rec = cached_entry(final, build, kind="impulse", what=f"impulse response ({input})", key="solver.impulse_cache")
     if not rec.finite:
@@ -213,7 +214,6 @@ def _compute_impulse(system: BlasiusSystem, input: str, K: int, part: Path | Non
                 last = time.monotonic()
     if part is not None:
         snaps.flush(); sig.flush()
-        (part / "checkpoint.npz").unlink(missing_ok=True)
     tail = _tail_ratio(snaps)
     if tail > TAIL_WARN:
         warnings.warn(f"impulse response not decayed: tail/peak = {tail:.2e} > {TAIL_WARN:g}; "
