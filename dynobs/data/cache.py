@@ -205,7 +205,7 @@ def cached_entry(
     Raises
     ------
     CacheUnusable
-        If the entry must be built but its directory cannot be written.
+        If the entry must be built but its directory cannot be written, or writing it fails.
     """
     path = Path(path)
     rec, problem, _ = _open_sound(path, kind, accept)
@@ -229,7 +229,11 @@ def cached_entry(
             discard(path)
         elif path.exists():  # sound but short: replaced when the new one is published
             log.info("%s %s %s; rebuilding it", what, path, problem)
-        build(path)
+        try:
+            build(path)
+        except OSError as exc:  # a full disk, a quota, permissions inside the cache
+            raise CacheUnusable(f"building {what} {path} failed: {exc}; free space there or set {key} to "
+                                "another directory") from exc
         rec = check_entry(path, kind)
         if rec is None:
             raise RuntimeError(f"building {what} left nothing at {path}")
