@@ -144,7 +144,7 @@ def build_system(amp: Amplifier):
 
 def make_data(case: Case, path: Path) -> dict:
     """Simulate learning and testing records, POD, the Kalman reference; save to ``path``."""
-    from dynobs import observer as obs
+    from dynobs import kalman
     from dynobs.pod import compute_pod, project
 
     A, B_w, C_s, win, weights = build_system(case.amp)
@@ -170,8 +170,8 @@ def make_data(case: Case, path: Path) -> dict:
     pod = compute_pod(X_learn[win, : case.n_pod], weights, case.order)
     Y_learn, Y_test = project(pod, X_learn[win]), project(pod, X_test[win])
     t = time.perf_counter()
-    L_k = obs.kalman_predictor(A, B_w, C_s, 1.0, G)
-    X_k = obs.run_kalman_predictor(A, C_s, L_k, s_test)
+    L_k = kalman.kalman_predictor(A, B_w, C_s, 1.0, G)
+    X_k = kalman.run_kalman_predictor(A, C_s, L_k, s_test)
     t_kalman = time.perf_counter() - t
     Y_kalman = project(pod, X_k[win])
     d = dict(
@@ -191,7 +191,7 @@ def make_data(case: Case, path: Path) -> dict:
 
 
 def fit_energy(Y_true: np.ndarray, Y_est: np.ndarray, n_skip: int) -> float:
-    from dynobs.observer import fit_percent
+    from dynobs.validation import fit_percent
 
     E, E_est = (Y_true**2).sum(axis=0), (Y_est**2).sum(axis=0)
     with np.errstate(all="ignore"):

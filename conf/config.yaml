@@ -6,7 +6,7 @@
 defaults:
   - run_schema
   - pod: default
-  - ident: subspace
+  - ident: markov
   - control: none
   - solver: blasius
   - experiment: null

@@ -1,8 +1,8 @@
 """The tasks of [1] in paper order: the one place where the stages meet.
 
-observer (§4):  data (cached) -> POD (§4.2, cached) -> identification on a learning
-                section (§4.4, App. A) -> observer (§4.3) -> validation on the testing
-                run (§4.5) -> diagnostics (§4.6)
+observer (§4):  data (cached; sensor noise added) -> POD (§4.2, cached) -> identification
+                on a learning section (§4.4, App. A) -> observer (§4.3) -> validation on
+                the testing run (§4.5), beside the Wiener oracle -> diagnostics (§4.6)
 stability (§2.2), verify_solver (§2): local theory, and the solver against it.
 
 Each task takes the typed run config and returns a frozen result; artefacts (figures,
@@ -29,6 +29,7 @@ from filelock import FileLock
 
 from . import ident as ident_mod
 from . import observer as obs
+from . import oracle as oracle_mod
 from . import pod as pod_mod
 from . import validation as val
 from .config import Plan, RunConfig, make_plan
@@ -58,13 +59,26 @@ class StageTimer:
 # ---- data ------------------------------------------------------------------------------------------
 
 
+#: solver keys that do not enter the simulation (the sensor noise is added afterwards)
+SENSOR_NOISE_KEYS = ("sensor_noise", "sensor_noise_seed")
+
+
 def solver_key(cfg: RunConfig, seed: int, n_time: int) -> dict[str, Any]:
-    """What determines a simulated dataset: the solver config, the seed, the length."""
-    return {"solver": dataclasses.asdict(cfg.solver), "seed": int(seed), "n_time": int(n_time)}
+    """What determines a simulated dataset: the solver config, the seed, the length.
+
+    The sensor-noise keys are left out: datasets are simulated noise-free and the noise is
+    added when they are loaded (:func:`add_sensor_noise`), so that every noise level shares
+    one dataset. ``G = 0`` stands in their place so that datasets cached before the sensor
+    noise moved out of the simulation keep their content ids.
+    """
+    solver = {k: v for k, v in dataclasses.asdict(cfg.solver).items() if k not in SENSOR_NOISE_KEYS}
+    solver["G"] = 0.0
+    return {"solver": solver, "seed": int(seed), "n_time": int(n_time)}
 
 
 def get_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
-    """Learning and testing datasets, simulated once and cached (content-addressed)."""
+    """Learning and testing datasets, simulated once and cached (content-addressed), with the
+    sensor noise of ``solver.sensor_noise`` added to s."""
     solver = get_solver(cfg.solver.name)
     out = []
     for role, seed, n in (("learn", cfg.data.seed_learn, plan.n_learn), ("test", cfg.data.seed_test, plan.n_test)):
@@ -77,7 +91,33 @@ def get_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset,
         ds = cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}")
         _check_finite_once(ds, key=f"data ({role} run, seed {seed})")
         out.append(ds)
+    if cfg.solver.sensor_noise > 0:
+        G = sensor_noise_variance(cfg, cache_root)
+        out = [add_sensor_noise(ds, G, np.random.default_rng([cfg.solver.sensor_noise_seed, seed]))
+               for ds, seed in zip(out, (cfg.data.seed_learn, cfg.data.seed_test))]
     return out[0], out[1]
+
+
+def noise_response(cfg: RunConfig, cache_root: Path) -> oracle_mod.NoiseResponse | None:
+    """The solver's responses to its noise inputs (``noise_response``), or None if it has none."""
+    solver = get_solver(cfg.solver.name)
+    if not hasattr(solver, "noise_response"):
+        return None
+    return solver.noise_response(cfg.solver, data_dir=cache_root / "datasets", progress=cfg.progress)
+
+
+def sensor_noise_variance(cfg: RunConfig, cache_root: Path) -> float:
+    """G of Eq. (3.4a): ``solver.sensor_noise`` times the stationary variance of the noise-free s."""
+    resp = noise_response(cfg, cache_root)
+    if resp is None:
+        raise ValueError(f"solver.sensor_noise={cfg.solver.sensor_noise} needs var(s), but solver "
+                         f"{cfg.solver.name!r} provides no noise_response; set solver.sensor_noise=0")
+    return cfg.solver.sensor_noise * resp.sensor_variance
+
+
+def add_sensor_noise(ds: Dataset, G: float, rng: np.random.Generator) -> Dataset:
+    """The dataset with white noise g(n) ~ N(0, G) added to s (Eq. 3.4a), drawn from ``rng``."""
+    return dataclasses.replace(ds, s=ds.s + np.sqrt(G) * rng.standard_normal(ds.n_time))
 
 
 def _check_finite_once(ds: Dataset, *, key: str) -> None:
@@ -178,25 +218,46 @@ class ObserverResult:
 
 
 def identify_observer(cfg: RunConfig, plan: Plan, learn: Dataset, pr: PODResult) -> tuple[ident_mod.StateSpace, obs.Observer]:
-    """§4.3-4.4: subspace identification from s to Y on the learning section, in POD coordinates."""
+    """§4.3-4.4: identification from s to Y on the learning section, in POD coordinates.
+
+    C~ of Eq. (4.6) is handed to the identification, which keeps the flow model
+    A~_w = A~_s + L~ C~ (4.8) stable (``ident.method=markov``).
+    """
     sec = plan.section
     u = learn.s[None, sec]
     y = pr.Y_learn[:, sec]
-    p = cfg.ident.past_horizon
-    if p is None:  # the estimated delay, within what the learning section can support
-        p_max = ident_mod.max_past_horizon(plan.n_snap, cfg.ident.future_horizon, u.shape[0], y.shape[0])
-        p = max(plan.order, ident_mod.estimate_delay(u, y, max_lag=max(plan.order, p_max)))
-    model = ident_mod.METHODS[cfg.ident.method](
-        u, y, plan.order,
-        past_horizon=p,
-        future_horizon=cfg.ident.future_horizon,
-        instruments=cfg.ident.instruments,
-        stabilize=cfg.ident.stabilize,
-        estimate_x0=cfg.ident.estimate_x0,
-        instrument_energy=cfg.ident.instrument_energy,
-    )
+    C_w = obs.c_least_squares(u[0], y)  # Eq. (4.6)
+    model = ident_mod.identify(u, y, plan.order, cfg.ident, C_w)
     C_exact = obs.c_exact(learn.sensor_ops["s"], pr.pod.modes) if "s" in learn.sensor_ops else None  # Eq. (4.5)
     return model, obs.build_observer(model, learn.s[sec], y, C_exact)
+
+
+def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path) -> dict[str, Any]:
+    """FIT_E (4.9) of the causal Wiener predictor (:mod:`dynobs.oracle`) on the testing run.
+
+    ``fit_energy_oracle``: driven by the same s as the observer, from rest at the same
+    instant (the best any observer started there can do); ``fit_energy_oracle_full``: driven
+    by the whole testing record from t = 0 (what the transient costs). Empty if the solver
+    has no ``noise_response``.
+    """
+    resp = noise_response(cfg, cache_root)
+    if resp is None:
+        return {}
+    h_Y = np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)  # (k, n_w, K+1)
+    G = cfg.solver.sensor_noise * resp.sensor_variance
+    wp = oracle_mod.wiener_predictor(resp.s, h_Y, W=resp.W, G=G)
+    a, b = plan.window
+    n0 = plan.val_i0
+    E = val.energy(pr.Y_test)
+    E_o = val.energy(wp.estimate(test.s[n0:]))
+    E_full = val.energy(wp.estimate(test.s))
+    return {
+        "fit_energy_oracle": val.fit_percent(E[a:b], E_o[a - n0 : b - n0]),
+        "fit_energy_oracle_full": val.fit_percent(E[a:b], E_full[a:b]),
+        "oracle_innovation_variance": wp.innovation_variance / wp.sensor_variance,
+        "sensor_variance": resp.sensor_variance,
+        "sensor_noise_G": G,
+    }
 
 
 def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResult:
@@ -210,7 +271,7 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
     with timer("pod"):
         log.info("POD of %d snapshots, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
         pr = get_pod(cfg, plan, learn, test, cache_root)
-    log.info("identification (order %d) and validation", plan.order)
+    log.info("identification (order %d, %s) and validation", plan.order, cfg.ident.method)
     with timer("ident"):
         model, observer = identify_observer(cfg, plan, learn, pr)
     rho_s = obs.flag_unstable("A_s", observer.rho_A_s)
@@ -222,14 +283,20 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
         v = val.validate_observer(observer, test.t, test.s, pr.Y_test, test.sensors["cp"], C_p,
                                   plan.val_i0, plan.window, cfg.validation.transient_window)
         m = dict(v.metrics)
+        finite = bool(np.all(np.isfinite(v.Y_est[:, plan.val_i0:])))
+        # a diverged observer: non-finite estimate or an unstable A~_s (it would diverge on a longer record)
+        m["status"] = "ok" if finite and rho_s < 1.0 else "diverged"
         m.update({
             "pod_energy_10": pr.pod.energy_fraction(10),
             "rho_A_s": rho_s,
             "rho_A_w": rho_w,
             "rho_A_identified": model.rho_raw,
             "n_poles_stabilized": model.n_stabilized,
+            "ident_method": cfg.ident.method,
             "past_horizon": int(model.past_horizon),
             "future_horizon": int(model.future_horizon),
+            "horizon_criterion": model.horizon_criterion,
+            **model.info,
         })
         se = val.sensor_error_curve(learn.s[sec], y, observer.C_exact)  # Fig. 11
         m["sensor_rel_err_lstsq"] = float(se.lstsq[-1])
@@ -239,6 +306,10 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
         x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
         m["t_conv_distance"] = float(learn.grid.coords["x"].max() - x_s)
         m["first_mode_at_sensor"] = pod_mod.first_mode_at(learn.grid, pr.pod, x_s)  # Fig. 12
+    with timer("oracle"):
+        m.update(oracle_metrics(cfg, plan, test, pr, cache_root))
+    if m["status"] == "diverged":
+        log.warning("the observer diverged (rho(A~_s) = %.6f, finite estimate: %s)", rho_s, finite)
     fields = reconstruct_fields(cfg.validation.fields_at, test, pr.pod, v.Y_est)
     m.update({f"seconds_{k}": s for k, s in timer.seconds.items()})
     return ObserverResult(plan, learn, test, pr, model, observer, v, se, fields, m)

@@ -25,7 +25,12 @@ config key; loaded on first use by :func:`get_solver`) that satisfies
 
 Optional: ``true_system(cfg)`` -> :class:`TrueSystem`, the discrete-time
 state-space model of the sampled system (used by oracle tests and by the
-Galerkin comparison of §5.1 of [1]).
+Galerkin comparison of §5.1 of [1]); ``noise_response(cfg, *, data_dir, progress)``
+-> :class:`dynobs.oracle.NoiseResponse`, the responses of s and of the snapshots to
+a unit pulse of each noise input (the Wiener oracle and the sensor-noise level
+``solver.sensor_noise`` = G / var(s) need it). Both solvers have ``sensor_noise``
+and ``sensor_noise_seed`` in their config; open-loop datasets are simulated without
+sensor noise (the pipeline adds it).
 """
 
 from __future__ import annotations

@@ -28,6 +28,7 @@ lambda_0 = -0.017689 - 0.647820 i at mu0 = 0.38.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -36,8 +37,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..data import DatasetWriter, SnapshotGrid
-from .spectral import chebyshev, trapezoid_weights
+from ..oracle import NoiseResponse
 from .base import TrueSystem
+from .spectral import chebyshev, trapezoid_weights
 
 
 @dataclass
@@ -57,7 +59,8 @@ class Config:
     x_w: float = -11.0  #: centre of the unknown noise source
     sigma_w: float = 1.0
     W: float = 1.0  #: intensity of the white noise w(t)
-    G: float = 0.0  #: variance of the white sensor noise g(n) added to s
+    sensor_noise: float = 0.0  #: G / var(s): white noise g(n) added to s after simulation (Eq. 3.4a)
+    sensor_noise_seed: int = 0  #: seed of the sensor-noise generator (with the run's data seed)
     x_s: float = -7.0  #: input sensor s
     x_cp: float = 12.0  #: downstream sensor cp
     sigma_sensor: float = 1.0
@@ -86,8 +89,12 @@ def validate(cfg: Config) -> None:
     for key in ("x_w", "x_s", "x_cp"):
         if not abs(getattr(cfg, key)) < cfg.half_length:
             raise ValueError(f"solver.{key}={getattr(cfg, key)} lies outside the domain")
-    if cfg.W < 0 or cfg.G < 0:
-        raise ValueError("solver.W and solver.G are variances and must be >= 0")
+    if not cfg.W > 0:
+        raise ValueError(f"solver.W={cfg.W} is a variance and must be > 0")
+    if not (np.isfinite(cfg.sensor_noise) and 0 <= cfg.sensor_noise <= 10):
+        raise ValueError(f"solver.sensor_noise={cfg.sensor_noise} (G / var(s)) must lie in [0, 10]")
+    if not 0 <= cfg.sensor_noise_seed < 2**63:
+        raise ValueError(f"solver.sensor_noise_seed={cfg.sensor_noise_seed} must be an integer in [0, 2**63)")
 
 
 @dataclass(frozen=True)
@@ -211,12 +218,15 @@ def true_system(cfg: Config) -> TrueSystem:
     """The exact sampled system (for oracle Kalman filters and tests).
 
     The forcing matrix has one column per noise sub-step, scaled so that
-    the driving noise has unit variance: B_w = B_d * sqrt(W / h).
+    the driving noise has unit variance: B_w = B_d * sqrt(W / h). ``G`` is the
+    absolute sensor-noise variance, ``solver.sensor_noise`` times the stationary
+    variance of the noise-free s (:func:`noise_response`).
     """
     validate(cfg)
     d = _discrete(_key(cfg))
     h = cfg.dt / cfg.n_sub
     _, _, M = snapshot_layout(cfg)
+    G = cfg.sensor_noise * noise_response(cfg).sensor_variance if cfg.sensor_noise > 0 else 0.0
     return TrueSystem(
         A=d["A_d"],
         B_w=d["B_d"] * np.sqrt(cfg.W / h),
@@ -224,8 +234,36 @@ def true_system(cfg: Config) -> TrueSystem:
         C_sensors={"cp": d["C_cp"][None, :]},
         M_snap=M,
         W=1.0,
-        G=cfg.G,
+        G=float(G),
     )
+
+
+def noise_response(cfg: Config, *, data_dir: Path | None = None, progress: bool = False,
+                   tol: float = 1e-12) -> NoiseResponse:
+    """Responses of s and of the snapshots to a unit pulse of each noise sub-step (for the oracle).
+
+    Lags 0..K with K the first lag where the state response has fallen below ``tol`` of its
+    peak (the system is globally stable); lag 0 is zero. ``data_dir`` and ``progress`` are
+    accepted for the solver interface (nothing is cached: this takes a fraction of a second).
+    """
+    validate(cfg)
+    d = _discrete(_key(cfg))
+    h = cfg.dt / cfg.n_sub
+    A, X = d["A_d"], d["B_d"] * np.sqrt(cfg.W / h)
+    _, _, M = snapshot_layout(cfg)
+    C_s = d["C_s"]
+    hs, snaps = [np.zeros(X.shape[1])], [np.zeros((X.shape[1], M.shape[0]))]
+    peak = 0.0
+    for _ in range(200000):
+        hs.append(C_s @ X)
+        snaps.append((M @ X).T)
+        size = float(np.abs(X).max())
+        peak = max(peak, size)
+        if size < tol * peak:
+            break
+        X = A @ X
+    snap = np.stack(snaps, axis=1)  # (n_w, K+1, n_space)
+    return NoiseResponse(np.stack(hs, axis=1), tuple(snap), 1.0)
 
 
 def simulate(
@@ -238,12 +276,11 @@ def simulate(
 ) -> None:
     """Simulate from rest for ``n_time`` samples and write the dataset at ``path``."""
     validate(cfg)
-    sys = true_system(cfg)
+    sys = true_system(dataclasses.replace(cfg, sensor_noise=0.0))
     grid, weights, M = snapshot_layout(cfg)
     n_state = sys.A.shape[0]
-    # all random draws first, in a fixed order: process noise, then sensor noise
+    # the process noise; the sensor noise (solver.sensor_noise) is added after simulation, by the pipeline
     w = rng.standard_normal((cfg.n_sub, n_time))
-    g = rng.standard_normal(n_time) * np.sqrt(cfg.G)
     forcing = sys.B_w @ w  # (n_state, n_time): x(n+1) = A x(n) + forcing[:, n]
     X = np.empty((n_state, n_time))
     x = np.zeros(n_state)
@@ -284,5 +321,5 @@ def simulate(
         out.write(
             0,
             (M @ X).T.astype(np.float32),
-            {"t": cfg.dt * np.arange(n_time), "s": s[0] + g, "cp": cp[0]},
+            {"t": cfg.dt * np.arange(n_time), "s": s[0], "cp": cp[0]},
         )

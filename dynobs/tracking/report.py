@@ -27,7 +27,7 @@ from typing import Any
 import pandas as pd
 
 from dynobs.data.cache import write_text_atomic
-from dynobs.paper import PAPER
+from dynobs.paper import PAPER, Published
 
 #: the report's rows in order, and the command that computes each
 ROWS: tuple[tuple[str, str], ...] = (
@@ -39,6 +39,7 @@ ROWS: tuple[tuple[str, str], ...] = (
     ("group_velocity", "python -m dynobs.run experiment=stability"),
     ("pod_energy_10_percent", "python -m dynobs.run"),
     ("fit_energy", "python -m dynobs.run"),
+    ("fit_energy_oracle", "python -m dynobs.run"),
     ("t_trans", "python -m dynobs.run"),
     ("t_conv", "python -m dynobs.run (with the stability task's v_g)"),
     ("first_mode_at_sensor", "python -m dynobs.run"),
@@ -48,13 +49,17 @@ ROWS: tuple[tuple[str, str], ...] = (
 
 Numbers = Mapping[str, tuple[Any, str]]
 
+#: rows with no published value: the causal Wiener predictor (dynobs.oracle), beside the observer's FIT
+OURS_ONLY = {"fit_energy_oracle": Published(None, "§3.2, Eqs. (3.3)-(3.4)",
+                                             "FIT of the energy of the best causal estimator (Wiener oracle) (%)")}
+
 
 def observer_numbers(metrics: Mapping[str, Any], source: str, group_velocity: float | None = None) -> dict:
     """The report's numbers from an observer run's metrics (and v_g for T_conv)."""
     out: dict[str, tuple[Any, str]] = {}
     if metrics.get("pod_energy_10") is not None:
         out["pod_energy_10_percent"] = (100 * metrics["pod_energy_10"], source)
-    for key in ("fit_energy", "t_trans", "first_mode_at_sensor"):
+    for key in ("fit_energy", "fit_energy_oracle", "t_trans", "first_mode_at_sensor"):
         if metrics.get(key) is not None:
             out[key] = (metrics[key], source)
     if group_velocity and metrics.get("t_conv_distance") is not None:
@@ -104,7 +109,7 @@ def write_report(path: Path | str, numbers: Numbers, *, title: str, solver_name:
         "|---|---|---|---|---|---|",
     ]
     for key, how in ROWS:
-        pub = PAPER[key]
+        pub = PAPER.get(key) or OURS_ONLY[key]
         paper = pub.value if paper_flow else None
         if key not in numbers:
             if not paper_flow:

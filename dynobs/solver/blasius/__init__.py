@@ -32,11 +32,11 @@ References
 
 from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
-from .run import ImpulseResponse, draw_noise, impulse_response, simulate, simulate_closed_loop
+from .run import ImpulseResponse, draw_noise, impulse_response, noise_response, simulate, simulate_closed_loop
 from .stepper import BlockTridiagLU, CrankNicolson
 
 __all__ = [
     "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "BlasiusSystem", "build_system",
-    "ImpulseResponse", "draw_noise", "impulse_response", "simulate", "simulate_closed_loop",
+    "ImpulseResponse", "draw_noise", "impulse_response", "noise_response", "simulate", "simulate_closed_loop",
     "BlockTridiagLU", "CrankNicolson",
 ]

@@ -141,8 +141,15 @@ class Config:
     fringe : FringeConfig
     forcing : GaussianForceConfig
         Noise source F_w (centre (50, 0.95) of [1]).
-    W, G : float
-        Variance of w(n) and of the white sensor noise g(n) added to ``s``.
+    W : float
+        Variance of w(n).
+    sensor_noise : float
+        G / var(s): the variance of the white sensor noise g(n) of Eq. (3.4a) of [1] relative
+        to the stationary variance of the noise-free s. Open-loop datasets are simulated
+        noise-free and g is added afterwards by the pipeline (so the cached dataset does not
+        depend on it); a closed loop adds it inside the loop.
+    sensor_noise_seed : int
+        Seed of the sensor-noise generator (combined with the run's data seed).
     sensor_s, sensor_cp : WallSensorConfig
         Input sensor s (x = 200) and downstream sensor c_p (x = 600), width 0.5.
     sensor_arrays : list of SensorArrayConfig
@@ -179,7 +186,8 @@ class Config:
     fringe: FringeConfig = field(default_factory=FringeConfig)
     forcing: GaussianForceConfig = field(default_factory=GaussianForceConfig)
     W: float = 1.0
-    G: float = 0.0
+    sensor_noise: float = 0.0
+    sensor_noise_seed: int = 0
     sensor_s: WallSensorConfig = field(default_factory=WallSensorConfig)
     sensor_cp: WallSensorConfig = field(default_factory=lambda: WallSensorConfig(x=600.0))
     sensor_arrays: list[SensorArrayConfig] = field(default_factory=_default_arrays)
@@ -246,8 +254,10 @@ def validate(cfg: Config) -> None:
             raise ValueError(f"solver.{key}={v!r} must be a positive finite number")
     if not 0 < cfg.y_half < cfg.y_max / 2:
         raise ValueError(f"solver.y_half={cfg.y_half} must lie in (0, y_max/2={cfg.y_max / 2})")
-    if cfg.G < 0:
-        raise ValueError(f"solver.G={cfg.G} is a variance and must be >= 0")
+    if not (math.isfinite(cfg.sensor_noise) and 0 <= cfg.sensor_noise <= 10):
+        raise ValueError(f"solver.sensor_noise={cfg.sensor_noise} (G / var(s)) must lie in [0, 10]")
+    if not 0 <= cfg.sensor_noise_seed < 2**63:
+        raise ValueError(f"solver.sensor_noise_seed={cfg.sensor_noise_seed} must be an integer in [0, 2**63)")
     if cfg.t_spinup < 0:
         raise ValueError(f"solver.t_spinup={cfg.t_spinup} must be >= 0")
     if cfg.method not in METHODS:

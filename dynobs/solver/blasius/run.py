@@ -5,9 +5,12 @@ Data model (Eq. 3.2 of [1])
 The noise w(t) is held constant on each sampling interval [n dt, (n+1) dt)
 (zero-order hold) with w(n) ~ N(0, W) i.i.d. from the caller's generator, so that
 the sampled system is exactly x(n+1) = A x(n) + B_w w(n) and no datum depends on
-the internal step. The sensor noise g(n) ~ N(0, G) is added to ``s`` only. The
-generator is consumed as: w for all intervals (``t_spinup/dt + n_time`` values),
-then g (``n_time`` values), whatever the method.
+the internal step. The generator is consumed as: w for all intervals
+(``t_spinup/dt + n_time`` values), then g (``n_time`` values), whatever the method.
+Open-loop datasets have g = 0: the sensor noise of ``solver.sensor_noise`` is added to
+``s`` after simulation by the pipeline, so that one cached dataset serves every noise
+level; a closed loop (:func:`simulate_closed_loop`) adds g(n) ~ N(0, G) to the ``s`` its
+controller sees, G = sensor_noise * var(s) with var(s) from the impulse response.
 
 Methods (``solver.method``)
 ---------------------------
@@ -57,7 +60,7 @@ from .stepper import CrankNicolson
 log = logging.getLogger(__name__)
 
 #: Fields of :class:`Config` that do not change the discrete system's impulse response.
-_NON_SYSTEM_KEYS = ("W", "G", "method", "t_spinup", "checkpoint_seconds", "impulse_cache", "name")
+_NON_SYSTEM_KEYS = ("W", "sensor_noise", "sensor_noise_seed", "method", "t_spinup", "checkpoint_seconds", "impulse_cache", "name")
 IMPULSE_FORMAT = 1
 TAIL_WARN = 1e-4  # relative truncation of the impulse response tolerated silently
 _CHUNK_BYTES = 2.0e8  # working-set bytes of one FFT-convolution chunk
@@ -93,12 +96,38 @@ def system_key(cfg: Config) -> dict:
     return d
 
 
-def draw_noise(cfg: Config, n_time: int, rng: np.random.Generator) -> tuple[NDArray, NDArray, int]:
-    """w for every interval (spin-up first) and g for every sample; returns (w, g, n_spin)."""
+def draw_noise(cfg: Config, n_time: int, rng: np.random.Generator,
+               G: float = 0.0) -> tuple[NDArray, NDArray, int]:
+    """w for every interval (spin-up first) and g of variance ``G`` for every sample; returns (w, g, n_spin)."""
     n_spin = int(round(cfg.t_spinup / cfg.dt))
     w = np.sqrt(cfg.W) * rng.standard_normal(n_spin + n_time)
-    g = np.sqrt(cfg.G) * rng.standard_normal(n_time)
+    g = np.sqrt(G) * rng.standard_normal(n_time)
     return w, g, n_spin
+
+
+def noise_response(cfg: Config, *, data_dir: Path | str, progress: bool = False):
+    """Responses of s and of the snapshots to a unit pulse of w (for the Wiener oracle).
+
+    The impulse response of the ``impulse`` method, from its cache next to the datasets in
+    ``data_dir`` (``solver.impulse_cache``), computed (and cached) if absent.
+
+    Returns
+    -------
+    dynobs.oracle.NoiseResponse
+        One noise input: s (1, K+1), snapshots ((K+1, n_space),), W.
+    """
+    from dynobs.oracle import NoiseResponse
+
+    validate(cfg)
+    cache = _impulse_cache_dir(cfg, Path(data_dir) / "dataset")
+    name = f"blasius-impulse-w-{config_hash(system_key(cfg))}"
+    if cache is not None and (cache / name / "done.json").exists():
+        final = cache / name
+        ir = ImpulseResponse(np.load(final / "snapshots.npy", mmap_mode="r"), np.load(final / "signals.npy"), 0.0)
+    else:
+        log.info("computing the impulse response of the noise source for the oracle")
+        ir = impulse_response(build_system(cfg), cache_dir=cache, progress=progress)
+    return NoiseResponse(ir.signals[:1], (ir.snapshots,), float(cfg.W))
 
 
 # ---------------------------------------------------------------------------
@@ -234,7 +263,7 @@ def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path |
     n_time : int
         Samples t = 0, dt, ..., (n_time-1) dt.
     rng : numpy.random.Generator
-        Source of w(n) and g(n) (see module docstring for the order).
+        Source of w(n) and g(n) = 0 (see module docstring for the order).
     path : path
         Final dataset directory (must not exist). A ``<path>.partial`` left by a
         killed run with the same config and seed is resumed.
@@ -395,8 +424,13 @@ def simulate_closed_loop(cfg: Config, controller: Controller, *, n_time: int,
         ``t``, every sensor, ``u`` and the window energy ``energy`` = <V, V>.
     """
     validate(cfg)
-    w, g, n_spin = draw_noise(cfg, n_time, rng)
     system = system or build_system(cfg)
+    G = 0.0
+    if cfg.sensor_noise > 0:
+        ir = impulse_response(system, cache_dir=None if path is None else _impulse_cache_dir(cfg, Path(path)),
+                              progress=progress)
+        G = cfg.sensor_noise * float(cfg.W * np.sum(ir.signals[0] ** 2))  # sensor_noise * var(s)
+    w, g, n_spin = draw_noise(cfg, n_time, rng, G)
     gp = system.grid
     cn = stepper or CrankNicolson(system, gp.dt_internal)
     names = system.sensor_names

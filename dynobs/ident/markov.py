@@ -1,0 +1,177 @@
+"""The Markov parameters of the causal Wiener filter from s to Y, and the past horizon.
+
+The observer (4.3) estimates Y(n) from s(0..n-1) only. The best linear estimate of that
+kind is the causal Wiener filter (the steady-state Kalman predictor (3.3) written as a
+filter), whose impulse response h_1, h_2, ... (its Markov parameters, (k, n_u) each) is
+what the observer must reproduce. Its error Y(n) - sum_j h_j s(n-j) is orthogonal to the
+past of s, so the least-squares FIR fit
+
+    Y(n) ~ sum_{j=1}^{P} h_j s(n - j),   n = P .. N-1                     (M = N - P rows)
+
+estimates it without bias (up to the truncation at P lags), however strongly s and Y are
+correlated in the other direction (the future of s, which MOESP's projection onto U_f
+uses, is what biases the subspace method; see :mod:`dynobs.ident.subspace`). Least
+squares with past inputs only is Verhaegen's PI-MOESP regression written row by row with
+the causality enforced (Qin, Lin & Ljung 2005, PARSIM).
+
+The past horizon P must cover the convective delay from the sensor to the downstream
+end of the window (plus the length of a wave packet) and no more. It is chosen by
+Akaike's final prediction error of the nested fits, FPE(P) = RSS(P)/M (M + P)/(M - P) on
+the rows n >= P_max: the estimated error on new data. On a convective amplifier RSS falls
+by orders of magnitude until P reaches the delay and is flat after it, so the minimum sits
+at the delay (P = 461 on the paper's flow at N_snap = 2000, where the cross-covariance
+envelope never falls below 5 % of its peak). P_max = N/3 keeps P <= M/2 on the selection
+rows, where the FPE is reliable.
+
+Normal equations: the Gram matrix of the lagged inputs is Toeplitz up to the ends of the
+record; it is built from its first row and a rank-two update per diagonal step, O(P^2)
+instead of the O(M P^2) product.
+
+References
+----------
+[1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
+Akaike, Fitting autoregressive models for prediction, Ann. Inst. Stat. Math. 21 (1969).
+Qin, Lin & Ljung, A novel subspace identification approach with enforced causal models,
+Automatica 41 (2005).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.lib.stride_tricks import as_strided, sliding_window_view
+
+
+@dataclass(frozen=True)
+class MarkovFit:
+    """The least-squares FIR h_1..h_P of Y on the past of a scalar input.
+
+    Attributes
+    ----------
+    H : (n_y, P) ndarray
+        H[:, j-1] = h_j.
+    chol : (P, P) ndarray
+        Lower Cholesky factor of the regularised input covariance R + ridge, R = Phi Phi^T / M:
+        the input weighting of the realization (:mod:`dynobs.ident.realize`).
+    n_rows : int
+        M, the rows of the regression.
+    """
+
+    H: np.ndarray
+    chol: np.ndarray
+    n_rows: int
+
+    @property
+    def horizon(self) -> int:
+        return self.H.shape[1]
+
+
+def lagged(s: np.ndarray, P: int, n0: int) -> np.ndarray:
+    """Phi (P, N - n0): Phi[j-1, m] = s[n0 + m - j], the P past samples of rows n = n0..N-1 (a view)."""
+    N = s.size
+    return sliding_window_view(s[n0 - P : N - 1], P)[:, ::-1].T
+
+
+def lagged_gram(s: np.ndarray, P: int, n0: int) -> np.ndarray:
+    """Phi Phi^T for :func:`lagged` (s, P, n0), in O(P^2 + P (N - n0)).
+
+    G[a, b] = sum_{n=n0}^{N-1} s(n-1-a) s(n-1-b); moving one step down a diagonal drops the
+    product at n = N-1 and adds the one at n = n0 - 1: G[a+1, b+1] = G[a, b] + e_a e_b - x_a x_b
+    with e_a = s(n0 - 2 - a), x_a = s(N - 2 - a).
+    """
+    N = s.size
+    if not 1 <= P <= n0 < N:
+        raise ValueError(f"lagged_gram needs 1 <= P={P} <= n0={n0} < N={N}")
+    first = lagged(s, P, n0) @ s[n0 - 1 : N - 1]  # G[0, d]
+    e = np.zeros(P)
+    e[: P - 1] = s[n0 - 2 - np.arange(P - 1)]
+    x = s[N - 2 - np.arange(P)]
+    x[P - 1] = 0.0
+    # D[i, d] = e_i e_{i+d} - x_i x_{i+d} (zero past the end); G[a, a+d] = G[0, d] + sum_{i<a} D[i, d]
+    ep, xp = np.zeros(2 * P - 1), np.zeros(2 * P - 1)
+    ep[:P], xp[:P] = e, x
+    D = e[:, None] * sliding_window_view(ep, P) - x[:, None] * sliding_window_view(xp, P)
+    G2 = np.zeros((P, 2 * P))
+    skew = as_strided(G2, shape=(P, P), strides=((2 * P + 1) * G2.itemsize, G2.itemsize))  # skew[a, d] = G2[a, a+d]
+    skew[0] = first
+    np.cumsum(D[:-1], axis=0, out=skew[1:])
+    skew[1:] += first
+    G = np.triu(G2[:, :P])
+    return G + np.triu(G, 1).T
+
+
+def _regularised_cholesky(G: np.ndarray, ridge: float) -> np.ndarray:
+    P = G.shape[0]
+    return np.linalg.cholesky(G + ridge * (np.trace(G) / P) * np.eye(P))
+
+
+def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: float) -> tuple[int, np.ndarray]:
+    """Past horizon minimising the final prediction error of the nested FIR fits.
+
+    Parameters
+    ----------
+    u : (1, N) ndarray
+    y : (n_y, N) ndarray
+    P_min, P_max : int
+        Range searched; the fits use the rows n = P_max .. N-1 (M = N - P_max) for every P.
+    ridge : float
+        Relative Tikhonov regularisation of the input Gram matrix.
+
+    Returns
+    -------
+    P : int
+    fpe : (P_max,) ndarray
+        FPE(P) for P = 1..P_max (inf below P_min), relative to the variance of y.
+
+    Notes
+    -----
+    With the Cholesky factor L of the Gram matrix and z = L^-1 Phi Y^T, the residual of the
+    fit on the first P lags is ||Y||^2 - sum_{i<P} ||z_i||^2: all P at the cost of one fit.
+    """
+    s = u[0]
+    N = s.size
+    if not 1 <= P_min <= P_max < N:
+        raise ValueError(f"fpe_horizon needs 1 <= P_min={P_min} <= P_max={P_max} < N={N}")
+    Yr = y[:, P_max:]
+    M = Yr.shape[1]
+    L = _regularised_cholesky(lagged_gram(s, P_max, P_max), ridge)
+    z = sla.solve_triangular(L, lagged(s, P_max, P_max) @ Yr.T, lower=True, check_finite=False)
+    total = float(np.sum(Yr**2))
+    rss = np.maximum(total - np.cumsum(np.sum(z**2, axis=1)), 0.0)
+    P = np.arange(1, P_max + 1)
+    fpe = rss / M * (M + P) / np.maximum(M - P, 1) / max(total / M, np.finfo(float).tiny)
+    fpe[: P_min - 1] = np.inf
+    return int(np.argmin(fpe)) + 1, fpe
+
+
+def markov_parameters(u: np.ndarray, y: np.ndarray, P: int, ridge: float) -> MarkovFit:
+    """Least-squares FIR h_1..h_P of y on the past of the scalar input u (rows n = P..N-1).
+
+    Parameters
+    ----------
+    u : (1, N) ndarray
+    y : (n_y, N) ndarray
+    P : int
+        Number of Markov parameters (the past horizon).
+    ridge : float
+        Relative Tikhonov regularisation: ridge * mean(diag(G)) is added to the Gram matrix G
+        (equivalently, white noise of variance ridge * var(s) on the regressors).
+
+    Returns
+    -------
+    MarkovFit
+    """
+    u = np.atleast_2d(u)
+    if u.shape[0] != 1:
+        raise ValueError(f"ident.method=markov takes one input (the sensor s), got {u.shape[0]}")
+    s = u[0]
+    N = s.size
+    M = N - P
+    if not 1 <= P < N:
+        raise ValueError(f"ident.past_horizon={P} must lie in [1, n_snap={N})")
+    L = _regularised_cholesky(lagged_gram(s, P, P), ridge)
+    rhs = lagged(s, P, P) @ y[:, P:].T  # (P, n_y)
+    H = sla.cho_solve((L, True), rhs, check_finite=False).T
+    return MarkovFit(H, L / np.sqrt(M), M)

@@ -1,0 +1,162 @@
+"""The best possible observer: the causal Wiener predictor of the POD coefficients from s.
+
+The forcing w(n) is white (variance W per input), the flow is linear and time
+invariant, and the sensor noise g(n) is white (variance G, Eq. 3.4a of [1]). With the
+sampled impulse responses h_s(j) of the sensor and h_Y(j) of the POD coefficients
+(Eq. 4.2a applied to the snapshot responses) to each noise input, j >= 1, the
+spectra are
+
+    Phi_s(omega)  = W sum_i |H_s,i(omega)|^2 + G,
+    Phi_Ys(omega) = W sum_i H_Y,i(omega) conj(H_s,i(omega)),
+
+and the best linear causal estimate of Y(n) from s(n-1), s(n-2), ... (the quantity the
+observer (4.3) delivers, Y_e(n+1) from s(0..n)) is the Wiener filter
+
+    F(z) = [ Phi_Ys(z) / (sigma^2 conj M(1/conj z)) ]_{+, j >= 1} / M(z),
+
+where Phi_s = sigma^2 |M|^2 with M monic, causal and minimum phase (the innovations
+model of s) and [.]_{+, j >= 1} keeps the strictly causal part. For the sampled true
+system this is the steady-state Kalman predictor (3.3)-(3.4) written as a filter.
+
+Why by hand: s is scalar, so the spectral factor M comes from the cepstrum (Kolmogorov's
+method: log Phi_s, keep the causal half of its inverse transform, exponentiate), a few
+FFTs of one long grid; SciPy has no spectral factorisation, and a Riccati equation
+needs a state-space model, which the Blasius solver has only as a 10^5-state operator.
+With G = 0 the spectrum of s vanishes outside the Tollmien-Schlichting band; a floor
+of ``floor`` times var(s) is added so that log Phi_s stays finite (the Kalman filter of
+:mod:`dynobs.kalman` regularises G = 0 in the same spirit).
+
+References
+----------
+[1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
+Kolmogorov, Interpolation und Extrapolation von stationären zufälligen Folgen (1941).
+Kailath, Sayed & Hassibi, Linear estimation (2000), ch. 7.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft as sfft
+import scipy.signal as ssig
+
+
+@dataclass(frozen=True)
+class NoiseResponse:
+    """Sampled responses to a unit pulse of each noise input, held over [0, dt).
+
+    Attributes
+    ----------
+    s : (n_w, K+1) ndarray
+        Response of the input sensor s, lag 0..K (lag 0 is zero: s(n) depends on w up to n-1).
+    snapshots : sequence of n_w arrays (K+1, n_space)
+        Responses of the snapshot vector (may be read-only memmaps).
+    W : float
+        Variance of each noise input.
+    """
+
+    s: np.ndarray
+    snapshots: tuple
+    W: float
+
+    @property
+    def sensor_variance(self) -> float:
+        """Stationary variance of the noise-free sensor, W sum_i sum_j h_s,i(j)^2."""
+        return float(self.W * np.sum(np.asarray(self.s, float) ** 2))
+
+
+@dataclass(frozen=True)
+class WienerPredictor:
+    """The causal Wiener predictor Y_o(n) = sum_{j>=1} taps[:, j] s(n-j).
+
+    Attributes
+    ----------
+    taps : (k, n_taps) ndarray
+        taps[:, 0] = 0 (strictly causal).
+    innovation_variance : float
+        sigma^2, the one-step prediction-error variance of s.
+    sensor_variance : float
+        var(s) = mean of Phi_s over frequency (noise included).
+    """
+
+    taps: np.ndarray
+    innovation_variance: float
+    sensor_variance: float
+
+    def estimate(self, s: np.ndarray) -> np.ndarray:
+        """Apply the predictor to ``s`` (n_time,) started from rest (s = 0 before it); (k, n_time)."""
+        s = np.asarray(s, float)
+        return ssig.oaconvolve(self.taps, s[None, :], axes=1)[:, : s.size]
+
+
+def wiener_predictor(h_s: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G: float = 0.0,
+                     n_fft: int | None = None, floor: float = 1e-10, tail: float = 1e-10) -> WienerPredictor:
+    """Causal Wiener predictor of Y(n) from s(n-1), s(n-2), ... by cepstral spectral factorisation.
+
+    Parameters
+    ----------
+    h_s : (n_w, K+1) or (K+1,) ndarray
+        Impulse responses of the sensor to each noise input, lag 0..K.
+    h_Y : (k, n_w, K+1) or (k, K+1) ndarray
+        Impulse responses of the outputs (POD coefficients).
+    W : float
+        Variance of each noise input.
+    G : float
+        Variance of the white sensor noise (Eq. 3.4a of [1]), absolute.
+    n_fft : int, optional
+        Length of the frequency grid; default 2^ceil(log2(16 (K+1))), at least 2^14. The
+        predictor is truncated at n_fft/2 taps; the cepstrum of s and the predictor must
+        have decayed by then (checked).
+    floor : float
+        Added to Phi_s as ``floor * var(s)`` when that exceeds G (G = 0 would make log Phi_s
+        diverge outside the band of s).
+    tail : float
+        Taps below ``tail`` times the largest are trimmed from the end.
+
+    Returns
+    -------
+    WienerPredictor
+
+    Raises
+    ------
+    ValueError
+        If the responses are inconsistent, G < 0, or the filter has not decayed within n_fft/2.
+    """
+    h_s = np.atleast_2d(np.asarray(h_s, float))
+    h_Y = np.asarray(h_Y, float)
+    if h_Y.ndim == 2:
+        h_Y = h_Y[:, None, :]
+    n_w, K1 = h_s.shape
+    if h_Y.shape[1:] != (n_w, K1):
+        raise ValueError(f"h_Y has shape {h_Y.shape}, expected (k, {n_w}, {K1}) to match h_s")
+    if G < 0 or W <= 0:
+        raise ValueError(f"sensor-noise variance G={G} must be >= 0 and W={W} > 0")
+    n_fft = n_fft or max(2**14, 1 << int(np.ceil(np.log2(16 * K1))))
+    Hs = sfft.fft(h_s, n_fft, axis=-1)  # (n_w, n_fft)
+    Phi = W * np.sum(np.abs(Hs) ** 2, axis=0)
+    var_s = float(Phi.mean())  # Parseval: W sum h_s^2
+    Phi = Phi + max(G, floor * var_s)
+    # Kolmogorov: log Phi = c0 + sum_{j != 0} c_j e^{-i omega j}; log M = sum_{j >= 1} c_j e^{-i omega j}
+    c = sfft.ifft(np.log(Phi)).real
+    half = n_fft // 2
+    c_plus = np.zeros(n_fft)
+    c_plus[1:half] = c[1:half]
+    M = np.exp(sfft.fft(c_plus))  # monic minimum-phase factor, Phi = sigma^2 |M|^2
+    sigma2 = float(np.exp(c[0]))
+    # coefficients of Y on the past innovations eps(n-j) = (M^-1 s)(n-j), j >= 1
+    Phi_Ys = W * np.einsum("kwf,wf->kf", sfft.fft(h_Y, n_fft, axis=-1), np.conj(Hs))
+    g = sfft.ifft(Phi_Ys / np.conj(M)[None, :], axis=-1).real / sigma2
+    g[:, 0] = 0.0
+    g[:, half:] = 0.0  # strictly causal part
+    f = sfft.ifft(sfft.fft(g, axis=-1) / M[None, :], axis=-1).real  # then back to s: F = G_+ / M
+    peak = np.abs(f[:, :half]).max()
+    if peak > 0 and np.abs(f[:, half - half // 8 : half]).max() > 1e-6 * peak:
+        raise ValueError(f"the Wiener predictor has not decayed within {half} taps; raise n_fft")
+    if peak > 0 and np.abs(f[:, half:]).max() > 1e-6 * peak:
+        raise ValueError("the Wiener predictor has an anticausal part: the spectrum of s is not "
+                         f"resolved on {n_fft} frequencies; raise n_fft")
+    big = np.flatnonzero(np.abs(f[:, :half]).max(axis=0) > tail * peak) if peak > 0 else np.array([0])
+    taps = f[:, : int(big[-1]) + 1].copy()
+    taps[:, 0] = 0.0
+    return WienerPredictor(taps, sigma2, float(Phi.mean()))
