@@ -5,7 +5,8 @@
 1. the Markov parameters h_1..h_P of the causal Wiener filter from s to Y by least squares
    on the past of s, P chosen by the final prediction error (:mod:`dynobs.ident.markov`);
 2. an order-n realization with rho(A) < 1 by construction, from the input-weighted,
-   zero-padded block-Hankel matrix of the h_j (:mod:`dynobs.ident.realize`);
+   zero-padded block-Hankel matrix of the h_j (:mod:`dynobs.ident.realize`), with C kept
+   invertible in floating point (:func:`~dynobs.ident.realize.condition_output`);
 3. if C~ (Eq. 4.6) is given, C corrected along C~ so that the flow model A~_w (4.8) has its
    poles inside radius exp(-1/N_snap) (:mod:`dynobs.ident.flow`).
 
@@ -27,7 +28,7 @@ from .config import IdentConfig
 from .flow import stabilize_flow
 from .markov import fpe_horizon, markov_parameters
 from .model import StateSpace, spectral_radius
-from .realize import stable_realization
+from .realize import condition_output, stable_realization
 from .subspace import estimate_delay, identify_subspace, max_past_horizon
 
 
@@ -54,7 +55,8 @@ def identify_markov(
         Model order n (= n_y for the observer in POD coordinates).
     past_horizon : int, optional
         P, the number of Markov parameters; None chooses it by the final prediction error
-        over [order, max_past_horizon].
+        over [min(2 order, max_past_horizon), max_past_horizon] (an order-n system is fixed by
+        its first 2n Markov parameters, Ho & Kalman 1966).
     max_past_horizon : int, optional
         Default N // 3.
     ridge : float
@@ -69,7 +71,7 @@ def identify_markov(
     StateSpace
         D = 0, x0 = 0; ``rho_raw`` = rho(A) (no pole is moved); ``horizon_criterion`` ``"fpe"``
         or ``"given"``; ``info`` holds the A~_w correction (``rho_A_w_uncorrected``,
-        ``n_flow_poles_mirrored``, ``max_rho_w``) and the FPE at the chosen P.
+        ``n_flow_poles_mirrored``, ``max_rho_w``), ``n_output_sv_floored`` and the FPE at the chosen P.
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
     y = np.atleast_2d(np.asarray(y, dtype=float))
@@ -84,7 +86,7 @@ def identify_markov(
                 f"ident.n_snap={N} is too short for order {order}: the past horizon is searched up to "
                 f"n_snap/3 = {P_max} < order; raise ident.n_snap or lower pod.k"
             )
-        P, fpe = fpe_horizon(u, y, order, P_max, ridge)
+        P, fpe = fpe_horizon(u, y, min(2 * order, P_max), P_max, ridge)
         info["fpe_relative"] = float(fpe[P - 1])
         criterion = "fpe"
     else:
@@ -93,7 +95,10 @@ def identify_markov(
         raise ValueError(f"ident.past_horizon={P} must be >= the model order {order}")
     fit = markov_parameters(u, y, P, ridge)  # step 1
     real = stable_realization(fit.H, order, fit.chol)  # step 2
-    A, B, C = real.A, real.B, real.C
+    A, B = real.A, real.B
+    scale = np.maximum(y.std(axis=1), np.finfo(float).tiny)
+    C, n_floored = condition_output(real.C, scale) if real.C.shape[0] == order else (real.C, 0)
+    info["n_output_sv_floored"] = n_floored
     if C_w is not None:  # step 3
         radius = math.exp(-1.0 / N) if max_rho_w is None else float(max_rho_w)
         fc = stabilize_flow(A, B, C, C_w, radius)

@@ -112,3 +112,40 @@ def stable_realization(H: np.ndarray, n: int, W: np.ndarray | None = None) -> Re
     C = H @ T  # first block row of O
     B = np.linalg.solve(OtO, T.T @ Q0[:, :1])  # first column of O^+ H_full
     return Realization(A, B, C, sv)
+
+
+#: largest condition number of C (outputs in units of their standard deviation), see :func:`condition_output`
+MAX_OUTPUT_COND = 1e6
+
+
+def condition_output(C: np.ndarray, scale: np.ndarray, max_cond: float = MAX_OUTPUT_COND) -> tuple[np.ndarray, int]:
+    """C with the singular values of diag(1/scale) C floored at 1/max_cond of the largest.
+
+    The observer in POD coordinates needs C invertible (A~_s = C A C^-1, §4.3 of [1]), and
+    A~_s is computed in floating point with a relative error ~ eps cond(C). When the
+    learning record determines fewer than k output directions (short sections: N_snap = 750
+    on the paper's flow gives cond 1e10 and rho(A~_s) = 1.04 for rho(A) = 0.997), the weak
+    singular values are raised to the floor. This changes the model output only along
+    directions whose predicted amplitude was below 1/max_cond of an output's standard
+    deviation, and nothing when C is well conditioned (cond ~1e4 at N_snap >= 1500).
+
+    Parameters
+    ----------
+    C : (n_y, n) ndarray, n_y = n
+    scale : (n_y,) ndarray
+        Standard deviations of the outputs (> 0).
+    max_cond : float
+
+    Returns
+    -------
+    C : ndarray
+    n_floored : int
+        Singular values raised.
+    """
+    Cn = C / scale[:, None]
+    U, S, Vt = np.linalg.svd(Cn)
+    floor = S[0] / max_cond
+    n_floored = int(np.sum(S < floor))
+    if n_floored == 0:
+        return C, 0
+    return scale[:, None] * ((U * np.maximum(S, floor)) @ Vt), n_floored
