@@ -43,10 +43,17 @@ The reference is the steady-state Kalman predictor of the true system driven by
 the same noisy s from x_e = 0 (Eq. 3.3), projected on the POD modes: the best
 FIT_E any causal observer can reach.
 
+Methods: dynobs' default (``ident.method=markov``: Markov parameters of the causal
+Wiener filter with the past horizon by FPE, stable realization, A~_w kept stable; its
+time includes the horizon selection, C~ of Eq. (4.6) and the correction of A~_w),
+the same without the A~_w correction, dynobs' subspace method (PI-MOESP with the
+delay-based horizon and pole reflection: dynobs' default before; and without
+reflection), nfoursid and SIPPY.
+
 Run: ``python benchmarks/bench_ident.py`` (about 2 minutes, 3 seeds, SIPPY ~30 s
 per seed; ``--seeds 1`` for one realisation; ``--quick`` for a small smoke-test
 case, order 30, in ~15 s; ``--profile`` adds a step-by-step profile of
-``dynobs.ident.identify`` and of the prototypes in ``_ident_proto.py``).
+``dynobs.ident.identify_markov``).
 
 References
 ----------
@@ -206,25 +213,18 @@ def observer_form(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarr
 
 
 def run_dynobs(u, y, order, opts):
+    """dynobs.ident.identify with ``IdentConfig(**opts)``; C~ (4.6) is part of the call (the
+    default method uses it to keep A~_w stable); ``"flow": False`` leaves A~_w alone."""
     from dynobs import ident
-    from dynobs.observer import observer_from_model
+    from dynobs.observer import c_least_squares, observer_from_model
 
-    p = opts["p"]
-    if p == "auto":  # what the pipeline does with ident.past_horizon=null
-        p_max = ident.max_past_horizon(u.shape[1], int(opts["f"]), u.shape[0], y.shape[0])
-        p = max(order, ident.estimate_delay(u, y, max_lag=max(order, p_max)))
-    model = ident.identify(
-        u,
-        y,
-        order,
-        past_horizon=int(p),
-        future_horizon=int(opts["f"]),
-        instruments=opts.get("instruments", "past_inputs"),
-        stabilize=opts.get("stabilize", "reflect"),
-        instrument_energy=opts.get("energy"),
-    )
+    opts = dict(opts)
+    flow = opts.pop("flow", True)
+    cfg = ident.IdentConfig(**opts)
+    C_w = c_least_squares(u[0], y) if flow else None  # Eq. (4.6)
+    model = ident.identify(u, y, order, cfg, C_w)
     A_s, L = observer_from_model(model)
-    return A_s, L, {"p": int(p), "f": int(opts["f"])}
+    return A_s, L, {"p": int(model.past_horizon), "f": int(model.future_horizon), "criterion": model.horizon_criterion}
 
 
 def run_sippy(u, y, order, opts):
@@ -253,31 +253,16 @@ def run_nfoursid(u, y, order, opts):
     return A_s, L, {"rows": int(opts["rows"]), "|D|/|CB|": float(np.linalg.norm(ss.d) / np.linalg.norm(ss.c @ ss.b))}
 
 
-def run_proto(u, y, order, opts):
-    """dynobs' algorithm with the faster steps of ``_ident_proto.py`` (a proposal, not dynobs)."""
-    import _ident_proto as pr
-
-    from dynobs import ident
-    from dynobs.observer import observer_from_model
-
-    p = opts["p"]
-    if p == "auto":
-        p = max(order, ident.estimate_delay(u, y, max_lag=max(order, u.shape[1] // 4)))
-    model = pr.identify_fast(u, y, order, past_horizon=int(p), future_horizon=int(opts["f"]),
-                             instrument_energy=opts.get("energy"))
-    A_s, L = observer_from_model(model)
-    return A_s, L, {"p": int(p), "f": int(opts["f"])}
-
-
-METHODS = {"dynobs": run_dynobs, "sippy": run_sippy, "nfoursid": run_nfoursid, "proto": run_proto}
-REPEAT = {"dynobs": 5, "proto": 5, "nfoursid": 3, "sippy": 1}  #: timed runs on seed 0 (best is reported)
+METHODS = {"dynobs": run_dynobs, "sippy": run_sippy, "nfoursid": run_nfoursid}
+REPEAT = {"dynobs": 5, "nfoursid": 3, "sippy": 1}  #: timed runs on seed 0 (best is reported)
 
 
 def worker(name: str, data: list[str], opts: dict, result: str) -> None:
     """One method, in its own process, on every dataset (seeds) in ``data``.
 
-    On the first dataset: best wall time of ``REPEAT[name]`` runs and the peak
-    memory of the first run; on every dataset: validation FIT_E and rho(A_s).
+    On the first dataset: best wall and CPU time of ``REPEAT[name]`` runs and the peak
+    memory of the first run; on every dataset: validation FIT_E, rho(A_s) and rho(A~_w) with
+    C~ by Eq. (4.6).
     """
     import scipy.linalg  # noqa: F401  (imports outside the timed region)
 
@@ -288,32 +273,38 @@ def worker(name: str, data: list[str], opts: dict, result: str) -> None:
         import pandas  # noqa: F401
     if name == "sippy":
         import sippy_unipi  # noqa: F401
-    out: dict = {"method": name, "opts": opts, "fits": [], "rhos": [], "errors": []}
+    from dynobs.observer import c_least_squares
+
+    out: dict = {"method": name, "opts": opts, "fits": [], "rhos": [], "rhos_w": [], "errors": []}
     for i, path in enumerate(data):
         z = np.load(path)
         u, y = np.array(z["u"]), np.array(z["y"])
         order = y.shape[0]
-        times = []
+        times, cpu = [], []
         try:
             for rep in range(REPEAT[name] if i == 0 else 1):
                 if i == 0 and rep == 0:
                     base = cm.reset_peak()
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     A_s, L, info = METHODS[name](u, y, order, opts)
                 times.append(time.perf_counter() - t)
+                cpu.append(time.process_time() - c)
                 if i == 0 and rep == 0:
                     out["delta_peak_mb"] = cm.peak_mb() - base
             if i == 0:
-                out.update(time_s=min(times), time_median_s=float(np.median(times)), info=info)
-            Ye = run_observer(A_s, L, z["s_test"])
+                out.update(time_s=min(times), cpu_s=min(cpu), time_median_s=float(np.median(times)), info=info)
+            with np.errstate(all="ignore"):
+                Ye = run_observer(A_s, L, z["s_test"])
             out["fits"].append(fit_energy(z["Y_test"], Ye, int(z["n_skip"])))
             out["rhos"].append(float(np.max(np.abs(np.linalg.eigvals(A_s)))))
+            out["rhos_w"].append(float(np.max(np.abs(np.linalg.eigvals(A_s + L @ c_least_squares(u[0], y))))))
             out["errors"].append(None)
         except Exception as exc:  # a failing method gets its error in the table
             out["fits"].append(None)
             out["rhos"].append(None)
+            out["rhos_w"].append(None)
             out["errors"].append(f"{type(exc).__name__}: {exc}"[:160])
             if i == 0:
                 out.setdefault("time_s", time.perf_counter() - t)
@@ -323,66 +314,40 @@ def worker(name: str, data: list[str], opts: dict, result: str) -> None:
 
 # --------------------------------------------------------------------------- profile
 def profile(data: str, result: str) -> None:
-    """Time the steps of dynobs.ident.identify (the same calls, in order) and the prototypes."""
-    import _ident_proto as pr
-    import scipy.linalg as sla
+    """Time the steps of dynobs.ident.identify_markov (the same calls, in order), best of 5."""
+    import math
 
     from dynobs import ident
-    from dynobs.observer import observer_from_model, run_observer
+    from dynobs.ident import markov as mk
+    from dynobs.ident import realize as rz
+    from dynobs.observer import c_least_squares, observer_from_model
 
     z = np.load(data)
     u, y = np.array(z["u"]), np.array(z["y"])
     n, N = y.shape[0], u.shape[1]
+    cfg = ident.IdentConfig()
     out: dict = {}
 
     def timed(key, fn, reps=5):
         best = np.inf
         for _ in range(reps):
-            t = time.perf_counter()
+            t = time.process_time()
             r = fn()
-            best = min(best, time.perf_counter() - t)
+            best = min(best, time.process_time() - t)
         out[key] = best
         return r
 
-    def fit_of(model):
-        A_s, L = observer_from_model(model)
-        return fit_energy(z["Y_test"], run_observer(A_s, L, z["s_test"]), int(z["n_skip"]))
-
-    d = timed("estimate_delay [s]", lambda: ident.estimate_delay(u, y, max_lag=max(n, N // 4)))
-    out["estimate_delay -> lag"] = d
-    p = max(n, d)
-    for f in (5, 10):
-        key = f"p={p} f={f}"
-        M = N - p - f + 1
-
-        def hankel():
-            Uf, Yf, Z = ident.block_hankel(u, p, f, M), ident.block_hankel(y, p, f, M), ident.block_hankel(u, 0, p, M)
-            return np.vstack([Uf, Z, Yf]) / np.sqrt(M)
-
-        H = timed(f"{key}: 1 Hankel (fancy indexing)", hankel)
-        out[f"{key}: H shape"] = f"{H.shape[0]} x {H.shape[1]}"
-        R = timed(f"{key}: 2 QR of H^T (r only)", lambda: sla.qr(H.T, mode="r", check_finite=False)[0])
-        L32 = R.T[f + p :, f : f + p]
-        Us, sv, _ = timed(f"{key}: 3 SVD of L32 (gesdd)", lambda: np.linalg.svd(L32, full_matrices=False))
-        Of = Us[:, :n] * np.sqrt(sv[:n])
-        A = timed(f"{key}: 4 A by lstsq", lambda: np.linalg.lstsq(Of[:-n], Of[n:], rcond=None)[0])
-        C = Of[:n]
-        timed(f"{key}: 5 B, x0 refit", lambda: ident.fit_input_matrices(A, C, u, y))
-        m0 = timed(f"{key}: total dynobs identify", lambda: ident.identify(u, y, n, past_horizon=p, future_horizon=f))
-        timed(f"{key}: proto 1 Hankel (views)", lambda: np.vstack(
-            [pr.hankel_views(u, p, f, M), pr.hankel_views(u, 0, p, M), pr.hankel_views(y, p, f, M)]))
-        L32b = timed(f"{key}: proto 1+2 views + QR of inputs + GEMM",
-                     lambda: pr.weighted_projection(u, y, p, f, split_qr=True, views=True))
-        timed(f"{key}: proto 3 leading subspace (Gram eigh)", lambda: pr.leading_subspace(L32b, n, "gram"))
-        timed(f"{key}: proto 5 refit (cumprod + zherk)", lambda: pr.fit_input_matrices_fast(A, C, u, y))
-        m1 = timed(f"{key}: total proto identify_fast",
-                   lambda: pr.identify_fast(u, y, n, past_horizon=p, future_horizon=f))
-        e0 = np.sort_complex(np.linalg.eigvals(m0.A))
-        e1 = np.sort_complex(np.linalg.eigvals(m1.A))
-        h0, h1 = m0.markov(60), m1.markov(60)
-        out[f"{key}: proto vs dynobs max |eig diff|"] = float(np.max(np.abs(e0 - e1)))
-        out[f"{key}: proto vs dynobs Markov rel diff"] = float(np.max(np.abs(h0 - h1)) / np.max(np.abs(h0)))
-        out[f"{key}: FIT_E dynobs / proto"] = f"{fit_of(m0):.3f} / {fit_of(m1):.3f}"
+    P_max = N // 3
+    C_w = timed("0 C~ by least squares (4.6)", lambda: c_least_squares(u[0], y))
+    P, _ = timed(f"1 FPE horizon over [{2 * n}, {P_max}] (nested fits)",
+                 lambda: mk.fpe_horizon(u, y, min(2 * n, P_max), P_max, cfg.ridge))
+    out["1 -> past horizon P"] = P
+    fit = timed(f"2 Markov parameters, P = {P}", lambda: mk.markov_parameters(u, y, P, cfg.ridge))
+    real = timed("3 stable realization", lambda: rz.stable_realization(fit.H, n, fit.chol))
+    C, _ = timed("4 C conditioning floor", lambda: rz.condition_output(real.C, y.std(axis=1)))
+    timed("5 A~_w correction", lambda: ident.stabilize_flow(real.A, real.B, C, C_w, math.exp(-1.0 / N)))
+    m = timed("total identify (1-5)", lambda: ident.identify(u, y, n, cfg, C_w))
+    timed("observer form C A C^-1, C B", lambda: observer_from_model(m))
     cm.write_result(result, out)
 
 
@@ -412,8 +377,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small case (order 30) in seconds")
     ap.add_argument("--seeds", type=int, default=3, help="independent realisations for the FIT statistics")
-    ap.add_argument("--profile", action="store_true", help="also profile the steps of dynobs.ident.identify")
-    ap.add_argument("--skip", default="", help="comma-separated methods to skip (dynobs,proto,sippy,nfoursid)")
+    ap.add_argument("--profile", action="store_true", help="also profile the steps of dynobs.ident.identify_markov")
+    ap.add_argument("--skip", default="", help="comma-separated methods to skip (dynobs,sippy,nfoursid)")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--data", nargs="*", help=argparse.SUPPRESS)
     ap.add_argument("--opts", default="{}", help=argparse.SUPPRESS)
@@ -454,19 +419,10 @@ def main() -> None:
     runs = []
     if "dynobs" not in skip:
         runs += [
-            ("dynobs", {"p": "auto", "f": 5}, "defaults: PI-MOESP p=auto f=5, reflect"),
-            ("dynobs", {"p": "auto", "f": 2, "stabilize": "none"}, "PI-MOESP p=auto f=2, no stabilisation"),
-            ("dynobs", {"p": "auto", "f": 10}, "PI-MOESP p=auto f=10"),
-            ("dynobs", {"p": 500, "f": 30, "energy": 0.995}, "p=500 f=30, instrument_energy=0.995"),
-            ("dynobs", {"p": delay - 5, "f": 10}, f"PI-MOESP p=delay-5={delay - 5} f=10"),
-            ("dynobs", {"p": delay + 15, "f": 10}, f"PI-MOESP p=delay+15={delay + 15} f=10"),
-            ("dynobs", {"p": 10, "f": 5, "instruments": "past_inputs_outputs", "stabilize": "reflect"},
-             "past u+y, p=10 f=5, reflect (2nd recipe)"),
-        ]
-    if "proto" not in skip:
-        runs += [
-            ("proto", {"p": "auto", "f": 10}, "same as p=auto f=10, faster steps (_ident_proto)"),
-            ("proto", {"p": "auto", "f": 30, "energy": 0.995}, "p=auto f=30, U_p -> PCs with 99.5% energy"),
+            ("dynobs", {}, "defaults: markov, P by FPE, stable A and A~_w"),
+            ("dynobs", {"flow": False}, "markov, A~_w left alone"),
+            ("dynobs", {"method": "subspace", "stabilize": "reflect"}, "subspace PI-MOESP p=delay f=5, reflect (before)"),
+            ("dynobs", {"method": "subspace"}, "subspace PI-MOESP p=delay f=5, no reflection"),
         ]
     if "nfoursid" not in skip:
         runs.append(("nfoursid", {"rows": base.nfoursid_rows}, f"PO-MOESP num_block_rows={base.nfoursid_rows}"))
@@ -481,7 +437,7 @@ def main() -> None:
         r = cm.run_worker(SCRIPT, [name, "--data", *paths, "--opts", json.dumps(opts)], timeout=900)
         results.append((name, opts, r))
         info = r.get("info", {})
-        if opts.get("p") == "auto" and "p" in info:
+        if name == "dynobs" and "p" in info:
             label += f" [p={info['p']}]"
         fits, rhos = r.get("fits", []), r.get("rhos", [])
         errs = [e for e in r.get("errors", []) if e]
@@ -492,26 +448,30 @@ def main() -> None:
             status = f"{status}: {r['error']}"
         elif rhos and any(x is not None and x >= 1 for x in rhos):
             status = "unstable A_s"
+        rhos_w = [x for x in r.get("rhos_w", []) if x is not None]
         rows.append(dict(
-            method=name, settings=label, time_s=r.get("time_s"), rss=r.get("peak_rss_mb"),
+            method=name, settings=label, time_s=r.get("time_s"), cpu_s=r.get("cpu_s"), rss=r.get("peak_rss_mb"),
+            rho_w_max=max(rhos_w) if rhos_w else None,
             dpeak=r.get("delta_peak_mb"), fit0=fmt_fit(fits[0]) if fits and fits[0] is not None else "-",
             rho=rhos[0] if rhos else None, **summary(fits, rhos) if fits else {}, status=status,
         ))
-    ref = next((r for n, o, r in results if n == "dynobs" and o == {"p": "auto", "f": 5}), None)
+    ref = next((r for n, o, r in results if n == "dynobs" and o == {}), None)
     for row in rows:
         if ref and ref.get("time_s") and row.get("time_s") and row["method"] != "Kalman (true)":
             row["ratio"] = row["time_s"] / ref["time_s"]
     print()
     print(cm.table(rows, [
         ("method", "method", ""), ("settings", "settings", ""), ("time_s", "time[s]", ".3f"),
-        ("ratio", "t/t_ref", ".2f"), ("rss", "RSS[MB]", ".0f"), ("dpeak", "+peak[MB]", ".0f"),
-        ("rho", "rho(A_s)", ".4f"), ("fit0", "FIT_E s0", ""), ("fit_mean", "FIT_E mean", ".1f"),
+        ("cpu_s", "cpu[s]", ".3f"), ("ratio", "t/t_ref", ".2f"), ("rss", "RSS[MB]", ".0f"),
+        ("dpeak", "+peak[MB]", ".0f"), ("rho", "rho(A_s)", ".4f"), ("rho_w_max", "max rho(A_w)", ".4f"),
+        ("fit0", "FIT_E s0", ""), ("fit_mean", "FIT_E mean", ".1f"),
         ("fit_range", "FIT_E min..max", ""), ("n_unstable", "#unst", "d"), ("status", "status (seed 0)", ""),
     ]))
     print(f"""
-time[s]: best of {REPEAT['dynobs']} (dynobs, proto), {REPEAT['nfoursid']} (nfoursid), {REPEAT['sippy']} (SIPPY)
-  single-threaded runs on seed 0 of the identification + conversion A_s = C A C^-1, L = C B (p=auto includes estimate_delay);
-  Kalman: DARE + filtering of the testing record (not comparable, for scale). t/t_ref: against dynobs p=auto f=5.
+time[s], cpu[s]: wall and CPU time, best of {REPEAT['dynobs']} (dynobs), {REPEAT['nfoursid']} (nfoursid), {REPEAT['sippy']} (SIPPY)
+  single-threaded runs on seed 0 of the identification + conversion A_s = C A C^-1, L = C B (dynobs: with the
+  horizon selection and C~); Kalman: DARE + filtering of the testing record (for scale). t/t_ref: against dynobs defaults.
+max rho(A_w): largest over the seeds of rho(A_s + L C~), C~ by Eq. (4.6) on the learning record.
 RSS[MB]: ru_maxrss of the worker process (os.wait4 on that child: interpreter + imports + data + method).
 +peak[MB]: peak RSS during the first timed call (VmHWM reset via /proc/self/clear_refs) minus the RSS before it.
 FIT_E s0: validation FIT of E (Eq. 4.9) on seed 0; mean and min..max over {a.seeds} seeds ("-" mean if any
@@ -521,7 +481,7 @@ FIT_E s0: validation FIT of E (Eq. 4.9) on seed 0; mean and min..max over {a.see
     print(f"load    : load average {load0[0]:.2f} at start, {os.getloadavg()[0]:.2f} at end "
           f"(the 2 cores are shared: times are upper bounds); total {time.perf_counter() - t_start:.0f} s")
     if a.profile:
-        print("\nprofile of dynobs.ident.identify on seed 0 (best of 5, single-threaded worker):")
+        print("\nprofile of dynobs.ident.identify_markov on seed 0 (CPU time, best of 5, single-threaded worker):")
         r = cm.run_worker(SCRIPT, ["profile", "--data", paths[0]], timeout=600)
         for key, v in r.items():
             if key in ("log_tail", "status", "wall_process_s", "peak_rss_mb"):

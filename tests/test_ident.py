@@ -1,10 +1,17 @@
-"""Subspace identification: exact recovery from noiseless data, consistency with noise,
-and the observer problem where the input is itself a measurement of the flow."""
+"""Identification: Markov parameters, stable realization, the flow-model correction, the past
+horizon, and the subspace method (exact recovery, consistency, stabilisation)."""
+
+import warnings
 
 import numpy as np
 import pytest
+from scipy.linalg import block_diag
 
-from dynobs.ident import block_hankel, identify, stabilize_poles
+from dynobs import ident
+from dynobs.ident import (IdentConfig, block_hankel, fpe_horizon, hankel_gram, identify_markov,
+                          identify_subspace, lagged, lagged_gram, markov_parameters, stabilize_flow,
+                          stabilize_poles, stable_realization)
+from dynobs.ident.realize import condition_output
 
 
 def simulate(A, B, C, D, u, x0=None, w=None, v=None):
@@ -31,6 +38,10 @@ def sorted_eigs(A):
     return lam[np.lexsort((lam.imag, lam.real))]
 
 
+def rho(A):
+    return float(np.abs(np.linalg.eigvals(A)).max())
+
+
 SISO3 = dict(
     A=np.array([[0.9, 0.2, 0.0], [-0.2, 0.9, 0.0], [0.0, 0.0, 0.5]]),
     B=np.array([[1.0], [0.5], [-1.0]]),
@@ -39,30 +50,186 @@ SISO3 = dict(
 )
 
 
-def random_system(n, n_u, n_y, seed):
+def random_system(n, n_u, n_y, seed, r_lo=0.3, r_hi=0.95):
     rng = np.random.default_rng(seed)
-    # real block-diagonal modal form with poles in 0.3 < |z| < 0.95, then a random basis
+    # real block-diagonal modal form with poles in r_lo < |z| < r_hi, then a random basis
     blocks = []
     while sum(b.shape[0] for b in blocks) < n:
-        r, th = rng.uniform(0.3, 0.95), rng.uniform(0.1, 3.0)
+        r, th = rng.uniform(r_lo, r_hi), rng.uniform(0.1, 3.0)
         if n - sum(b.shape[0] for b in blocks) >= 2:
             blocks.append(r * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
         else:
             blocks.append(np.array([[r]]))
-    from scipy.linalg import block_diag
-
     T = rng.standard_normal((n, n))
     A = T @ block_diag(*blocks) @ np.linalg.inv(T)
     return A, rng.standard_normal((n, n_u)), rng.standard_normal((n_y, n)), np.zeros((n_y, n_u))
 
 
+# ---- markov: least squares, realization, flow correction, horizon -------------------------------------
+
+
+def test_lagged_regressors_and_their_gram():
+    s = np.random.default_rng(0).standard_normal(300)
+    for P, n0 in ((1, 1), (5, 5), (7, 20), (40, 100)):
+        Phi = np.ascontiguousarray(lagged(s, P, n0))
+        assert Phi.shape == (P, 300 - n0)
+        assert Phi[0, 0] == s[n0 - 1] and Phi[P - 1, 0] == s[n0 - P] and Phi[0, -1] == s[298]
+        np.testing.assert_allclose(lagged_gram(s, P, n0), Phi @ Phi.T, rtol=0, atol=1e-12 * np.abs(Phi @ Phi.T).max())
+
+
+def test_hankel_gram_is_that_of_the_zero_padded_hankel():
+    rng = np.random.default_rng(1)
+    H = rng.standard_normal((3, 6))
+    P = H.shape[1]
+    Hfull = np.zeros((3 * P, P))  # block (i, a) = h_{i+a+1}, zero beyond P
+    for i in range(P):
+        for a in range(P - i):
+            Hfull[3 * i : 3 * i + 3, a] = H[:, i + a]
+    Q = hankel_gram(H)
+    np.testing.assert_allclose(Q[:P, :P], Hfull.T @ Hfull, atol=1e-12)
+    S = np.eye(3 * P, k=3)  # block shift up: (S O) drops the first block row
+    np.testing.assert_allclose(Q[:P, 1:], Hfull.T @ S @ Hfull, atol=1e-12)
+
+
+def test_markov_parameters_are_recovered_exactly_from_noiseless_data():
+    A, B, C, D = random_system(6, 1, 4, seed=2, r_hi=0.5)  # |lambda| <= 0.5: h_j ~ 0.5^j, negligible after 60
+    u = np.random.default_rng(3).standard_normal((1, 1500))
+    y = simulate(A, B, C, D, u)
+    fit = markov_parameters(u, y, 60, ridge=0.0)
+    h = markov(A, B, C, D, 61)[1:, :, 0].T  # (n_y, 60): h_1..h_60
+    np.testing.assert_allclose(fit.H, h, atol=1e-9 * np.abs(h).max())
+
+
+def test_realization_recovers_poles_and_markov_parameters():
+    A, B, C, D = random_system(6, 1, 4, seed=2, r_hi=0.5)
+    u = np.random.default_rng(3).standard_normal((1, 1500))
+    y = simulate(A, B, C, D, u)
+    m = identify_markov(u, y, 6, past_horizon=60, ridge=0.0)
+    np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(A), atol=1e-7)
+    np.testing.assert_allclose(m.markov(30)[1:], markov(A, B, C, D, 30)[1:], atol=1e-8 * np.abs(C @ B).max())
+    assert m.rho_raw == pytest.approx(rho(A)) and m.n_stabilized == 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_realization_is_stable_for_any_data(seed):
+    """rho(A) < 1 for any Markov parameters, weighting and order (the zero-padded shift)."""
+    rng = np.random.default_rng(seed)
+    P, n_y = int(rng.integers(5, 40)), int(rng.integers(1, 6))
+    H = rng.standard_normal((n_y, P)) * np.exp(rng.uniform(-1, 3, P))  # growing as well as decaying
+    W = np.tril(rng.standard_normal((P, P))) + 3 * np.eye(P)
+    for n in (1, P // 2, P):
+        try:
+            r = stable_realization(H, n, W)
+        except ValueError as exc:  # full order may exceed the numerical rank: said so, never unstable
+            assert n == P and "exceeds the rank" in str(exc)
+            continue
+        assert rho(r.A) < 1.0
+        assert np.all(np.diff(r.hankel_singular_values) <= 0)
+
+
+def test_realization_of_an_exact_fir_is_exact_at_full_order():
+    rng = np.random.default_rng(4)
+    H = rng.standard_normal((2, 8))
+    r = stable_realization(H, 8)
+    m = [r.C @ np.linalg.matrix_power(r.A, j) @ r.B for j in range(12)]
+    np.testing.assert_allclose(np.hstack(m), np.hstack([H, np.zeros((2, 4))]), atol=1e-10)
+
+
+def test_flow_correction_stabilises_along_c_tilde_only():
+    A, B, C, _ = random_system(8, 1, 8, seed=5, r_hi=0.9)
+    C_w = np.random.default_rng(6).standard_normal((1, 8)) * 5.0
+    assert rho(A + B @ C_w @ C) > 1.0  # the flow model of this observer is unstable
+    fc = stabilize_flow(A, B, C, C_w, 0.99)
+    assert fc.rho_before > 1.0 and fc.n_mirrored > 0
+    assert rho(A + B @ C_w @ fc.C) <= 0.99 + 1e-9 and fc.rho_after <= 0.99 + 1e-9
+    dC = fc.C - C  # rank one, along C~^T: the estimate moves only where C~ sees it
+    np.testing.assert_allclose(dC, C_w.T @ (C_w @ dC) / np.sum(C_w**2), atol=1e-12 * np.abs(dC).max())
+    # the stable poles of A + B C~ C are kept, the unstable ones mirrored: lambda -> r^2 / conj(lambda)
+    lam0 = np.linalg.eigvals(A + B @ C_w @ C)
+    lam1 = np.linalg.eigvals(A + B @ C_w @ fc.C)
+    expect = np.where(np.abs(lam0) > 0.99, 0.99**2 / np.conj(lam0), lam0)
+    np.testing.assert_allclose(np.sort_complex(lam1), np.sort_complex(expect), atol=1e-8)
+    same = stabilize_flow(A, B, fc.C, C_w, 0.99)  # nothing to do the second time
+    assert same.n_mirrored == 0 and same.C is fc.C
+
+
+def test_condition_output_floors_only_weak_directions():
+    rng = np.random.default_rng(7)
+    U, _ = np.linalg.qr(rng.standard_normal((5, 5)))
+    V, _ = np.linalg.qr(rng.standard_normal((5, 5)))
+    scale = np.array([1.0, 0.1, 1e-2, 1e-3, 1e-4])
+    C = scale[:, None] * (U * np.array([1.0, 0.5, 0.1, 1e-9, 1e-12])) @ V.T
+    C2, n = condition_output(C, scale, max_cond=1e6)
+    assert n == 2 and np.linalg.cond(C2 / scale[:, None]) == pytest.approx(1e6, rel=1e-6)
+    C3, n3 = condition_output(C2, scale, max_cond=1e6)
+    assert n3 == 0 and C3 is C2
+
+
+def test_fpe_finds_a_convective_delay():
+    """y(n) = h s(n - D) + noise: the nested FIR fits stop improving at P = D."""
+    rng = np.random.default_rng(8)
+    N, D = 3000, 37
+    s = np.convolve(rng.standard_normal(N + 50), np.ones(4) / 2, "same")[:N]  # a coloured input
+    y = np.zeros((3, N))
+    y[:, D:] = np.array([[1.0], [-0.5], [0.2]]) * s[None, : N - D]
+    y += 1e-2 * rng.standard_normal(y.shape)
+    P, fpe = fpe_horizon(s[None], y, 1, 200, ridge=1e-8)
+    assert D <= P <= D + 3
+    assert fpe[D - 2] > 10 * fpe[P - 1]  # one lag short of the delay explains little
+
+
+def test_identify_dispatches_and_reports():
+    A, B, C, D = random_system(4, 1, 4, seed=9, r_hi=0.6)
+    rng = np.random.default_rng(10)
+    u = rng.standard_normal((1, 1200))
+    y = simulate(A, B, C, D, u) + 1e-3 * rng.standard_normal((4, 1200))
+    m = ident.identify(u, y, 4, IdentConfig(), C_w=np.ones((1, 4)))
+    assert m.horizon_criterion == "fpe" and 8 <= m.past_horizon <= 400
+    assert {"rho_A_w_uncorrected", "n_flow_poles_mirrored", "max_rho_w", "fpe_relative"} <= set(m.info)
+    assert m.info["max_rho_w"] == pytest.approx(np.exp(-1 / 1200))
+    assert rho(m.A + m.B @ np.ones((1, 4)) @ m.C) <= m.info["max_rho_w"] + 1e-9
+    m2 = ident.identify(u, y, 4, IdentConfig(method="subspace", past_horizon=10, stabilize="reflect"))
+    np.testing.assert_allclose(sorted_eigs(m2.A), sorted_eigs(A), atol=0.05)
+    with pytest.raises(ValueError, match="ident.method='magic'"):
+        ident.identify(u, y, 4, IdentConfig(method="magic"))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(method="x"), "ident.method='x'"),
+        (dict(ridge=-1.0), "ident.ridge=-1.0"),
+        (dict(max_rho_w=1.0), "ident.max_rho_w=1.0"),
+        (dict(max_past_horizon=5000), "ident.max_past_horizon=5000"),
+        (dict(stabilize="maybe"), "ident.stabilize='maybe'"),
+    ],
+)
+def test_config_errors_name_the_key(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        IdentConfig(**kwargs).validate()
+
+
+def test_markov_errors_name_the_key():
+    u = np.random.default_rng(0).standard_normal((1, 60))
+    y = np.vstack([u, u])
+    with pytest.raises(ValueError, match="ident.n_snap=60 is too short"):
+        identify_markov(u, y, 30)
+    with pytest.raises(ValueError, match="ident.past_horizon=3 must be >= the model order 4"):
+        identify_markov(u, np.vstack([y, y]), 4, past_horizon=3)
+    with pytest.raises(ValueError, match="one input"):
+        markov_parameters(np.vstack([u, u]), y, 5, 0.0)
+
+
+# ---- subspace (the paper's route) ---------------------------------------------------------------------
+
+
 @pytest.mark.parametrize("instruments", ["past_inputs", "past_inputs_outputs"])
-def test_exact_recovery_siso3(instruments):
+def test_subspace_exact_recovery_siso3(instruments):
     rng = np.random.default_rng(0)
     u = rng.standard_normal((1, 800))
     S = SISO3
     y = simulate(S["A"], S["B"], S["C"], S["D"], u, x0=np.array([1.0, -2.0, 0.5]))
-    m = identify(u, y, 3, past_horizon=6, future_horizon=6, instruments=instruments, feedthrough=True)
+    m = identify_subspace(u, y, 3, past_horizon=6, future_horizon=6, instruments=instruments, feedthrough=True)
     np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(S["A"]), atol=1e-8)
     np.testing.assert_allclose(m.markov(30), markov(S["A"], S["B"], S["C"], S["D"], 30), atol=1e-8)
     # the initial state is recovered too: the simulated output matches exactly
@@ -70,19 +237,18 @@ def test_exact_recovery_siso3(instruments):
     np.testing.assert_allclose(y_sim, y, atol=1e-7 * np.abs(y).max())
 
 
-def test_exact_recovery_20_states_5_outputs():
+def test_subspace_exact_recovery_20_states_5_outputs():
     A, B, C, D = random_system(20, 1, 5, seed=3)
-    rng = np.random.default_rng(1)
-    u = rng.standard_normal((1, 2000))
+    u = np.random.default_rng(1).standard_normal((1, 2000))
     y = simulate(A, B, C, D, u)
-    m = identify(u, y, 20, past_horizon=30, future_horizon=8)
+    m = identify_subspace(u, y, 20, past_horizon=30, future_horizon=8)
     np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(A), atol=1e-8)
     scale = np.abs(markov(A, B, C, D, 40)).max()
     np.testing.assert_allclose(m.markov(40), markov(A, B, C, D, 40), atol=1e-8 * scale)
     np.testing.assert_array_equal(m.D, 0.0)
 
 
-def test_consistent_with_process_and_measurement_noise():
+def test_subspace_consistent_with_process_and_measurement_noise():
     """Errors shrink as the record grows (consistency), for exogenous u with noise."""
     S = SISO3
     errs = []
@@ -92,13 +258,9 @@ def test_consistent_with_process_and_measurement_noise():
         w = 0.1 * rng.standard_normal((3, N))
         v = 0.1 * rng.standard_normal((1, N))
         y = simulate(S["A"], S["B"], S["C"], S["D"], u, w=w, v=v)
-        m = identify(u, y, 3, past_horizon=10, future_horizon=10, feedthrough=True)
-        errs.append(
-            (
-                np.abs(sorted_eigs(m.A) - sorted_eigs(S["A"])).max(),
-                np.abs(m.markov(20) - markov(S["A"], S["B"], S["C"], S["D"], 20)).max(),
-            )
-        )
+        m = identify_subspace(u, y, 3, past_horizon=10, future_horizon=10, feedthrough=True)
+        errs.append((np.abs(sorted_eigs(m.A) - sorted_eigs(S["A"])).max(),
+                     np.abs(m.markov(20) - markov(S["A"], S["B"], S["C"], S["D"], 20)).max()))
     (e_eig1, e_mk1), (e_eig2, e_mk2) = errs
     assert e_eig2 < 0.02 and e_mk2 < 0.02
     assert e_eig2 < e_eig1 and e_mk2 < e_mk1
@@ -135,13 +297,12 @@ def test_stabilize_poles(how):
         (dict(past_horizon=300, future_horizon=6), "too few"),
     ],
 )
-def test_bad_parameters_name_the_key(kwargs, match):
-    rng = np.random.default_rng(0)
-    u = rng.standard_normal((1, 400))
+def test_subspace_bad_parameters_name_the_key(kwargs, match):
+    u = np.random.default_rng(0).standard_normal((1, 400))
     S = SISO3
     y = simulate(S["A"], S["B"], S["C"], S["D"], u)
     with pytest.raises(ValueError, match=match):
-        identify(u, y, 3, **kwargs)
+        identify_subspace(u, y, 3, **kwargs)
 
 
 def test_unstable_model_is_flagged():
@@ -149,19 +310,16 @@ def test_unstable_model_is_flagged():
 
     with pytest.warns(RuntimeWarning, match="A_s is unstable.*1.010000"):
         assert flag_unstable("A_s", 1.01) == 1.01
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         flag_unstable("A_w", 0.99)
 
 
-def test_reduced_rank_instruments_keep_exact_recovery():
+def test_subspace_reduced_rank_instruments_keep_exact_recovery():
     A, B, C, D = random_system(20, 1, 5, seed=3)
-    rng = np.random.default_rng(1)
-    u = rng.standard_normal((1, 2000))
+    u = np.random.default_rng(1).standard_normal((1, 2000))
     y = simulate(A, B, C, D, u)
-    m = identify(u, y, 20, past_horizon=60, future_horizon=8, instrument_energy=0.9)
+    m = identify_subspace(u, y, 20, past_horizon=60, future_horizon=8, instrument_energy=0.9)
     np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(A), atol=1e-8)
     with pytest.raises(ValueError, match="ident.instrument_energy=1.5"):
-        identify(u, y, 20, past_horizon=60, future_horizon=8, instrument_energy=1.5)
+        identify_subspace(u, y, 20, past_horizon=60, future_horizon=8, instrument_energy=1.5)

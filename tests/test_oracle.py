@@ -1,21 +1,69 @@
-"""Oracle test: where the truth is known, the identified observer is as good as the
-steady-state Kalman filter of the true discretised system driven by the same s."""
+"""The Wiener oracle against closed forms and the Kalman filter of the true system; the
+identified observer against both; sensor noise; a diverged observer is reported as such."""
 
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
 from omegaconf import OmegaConf
 
 from dynobs import pipeline as P
 from dynobs.config import make_plan
 from dynobs.kalman import kalman_predictor, run_kalman_predictor
+from dynobs.oracle import wiener_predictor
 from dynobs.pod import project
 from dynobs.solver import ginzburg_landau as gl
 from dynobs.validation import energy, fit_percent
 
 
-def test_identified_observer_matches_the_kalman_filter(compose_cfg, tmp_path):
-    cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={tmp_path}"]))
-    plan = make_plan(cfg)
-    res = P.run_observer_task(cfg, plan)
-    # the best any observer can do: Kalman predictor of the true sampled system
+def test_wiener_predictor_of_a_moving_average_is_the_closed_form():
+    """s(n) = a w(n-1) + w(n-2), |a| < 1 (not minimum phase): the innovations model is
+    M = 1 + a z^-1 with sigma^2 = 1, and the one-step predictor of s is 1 - 1/M."""
+    a = 0.6
+    h_s = np.array([0.0, a, 1.0])
+    wp = wiener_predictor(h_s, h_s[None, :], floor=1e-14)
+    assert wp.innovation_variance == pytest.approx(1.0, rel=1e-9)
+    assert wp.sensor_variance == pytest.approx(1 + a**2, rel=1e-9)
+    j = np.arange(1, 40)
+    np.testing.assert_allclose(wp.taps[0, 1:40], -((-a) ** j), atol=1e-9)
+    assert wp.taps[0, 0] == 0.0
+
+
+@pytest.mark.parametrize("sensor_noise", [0.02])
+def test_wiener_predictor_is_the_steady_state_kalman_predictor_on_gl(sensor_noise):
+    cfg = dataclasses.replace(gl.Config(), sensor_noise=sensor_noise)
+    sysd = gl.true_system(cfg)
+    resp = gl.noise_response(cfg)
+    assert sysd.G == pytest.approx(sensor_noise * resp.sensor_variance)
+    L = kalman_predictor(sysd.A, sysd.B_w, sysd.C_s, sysd.W, sysd.G)
+    out = sysd.C_sensors["cp"]  # an output: the downstream sensor
+    h_out = np.einsum("s,wjs->wj", out[0], _state_response(sysd, resp.s.shape[1] - 1))  # (n_w, K+1)
+    wp = wiener_predictor(resp.s, h_out[None], W=resp.W, G=sysd.G)
+    A_s = sysd.A - L @ sysd.C_s  # Kalman predictor: taps out (A - L C)^(j-1) L
+    taps, v = [0.0], L.copy()
+    for _ in range(400):
+        taps.append((out @ v).item())
+        v = A_s @ v
+    np.testing.assert_allclose(wp.taps[0, :401], taps, atol=1e-7 * np.abs(taps).max())
+
+
+def _state_response(sysd, n):
+    """x(j) = A^(j-1) B_w for each noise input, j = 0..n (x(0) = 0): (n_w, n+1, n_state)."""
+    X = np.zeros((n + 1, *sysd.B_w.shape))
+    v = sysd.B_w.copy()
+    for j in range(1, n + 1):
+        X[j] = v
+        v = sysd.A @ v
+    return np.moveaxis(X, 2, 0)
+
+
+@pytest.fixture(scope="module")
+def gl_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("gl-cache")
+
+
+def _kalman_fit(cfg, plan, res):
     sysd = gl.true_system(cfg.solver)
     Lk = kalman_predictor(sysd.A, sysd.B_w, sysd.C_s, sysd.W, sysd.G)
     n0 = plan.val_i0
@@ -23,9 +71,68 @@ def test_identified_observer_matches_the_kalman_filter(compose_cfg, tmp_path):
     Yk = project(res.pod.pod, sysd.M_snap @ Xe)
     a, b = plan.window
     E = energy(res.pod.Y_test)[n0:]
-    fit_kalman = fit_percent(E[a - n0 : b - n0], energy(Yk)[a - n0 : b - n0])
-    fit_ident = res.metrics["fit_energy"]
-    print(f"FIT_E identified {fit_ident:.2f}, Kalman {fit_kalman:.2f}")
-    assert fit_kalman > 95.0
-    assert fit_ident >= 90.0
-    assert fit_ident >= fit_kalman - 1.5, (fit_ident, fit_kalman)
+    return fit_percent(E[a - n0 : b - n0], energy(Yk)[a - n0 : b - n0])
+
+
+@pytest.mark.parametrize("sensor_noise", [0.0, 0.0205])  # 0.0205 var(s): G = 0.01 on GL
+def test_identified_observer_matches_the_kalman_filter(compose_cfg, gl_cache, sensor_noise):
+    """Where the truth is known: the oracle is the Kalman predictor of the true system, and the
+    identified observer is within 1.5 points of it (N_snap = 2000)."""
+    cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}",
+                                           f"solver.sensor_noise={sensor_noise}", "progress=false"]))
+    plan = make_plan(cfg)
+    res = P.run_observer_task(cfg, plan)
+    m = res.metrics
+    fit_kalman = _kalman_fit(cfg, plan, res)
+    print(f"G/var(s) = {sensor_noise}: FIT_E identified {m['fit_energy']:.2f}, oracle "
+          f"{m['fit_energy_oracle']:.3f}, Kalman {fit_kalman:.3f}")
+    assert m["fit_energy_oracle"] == pytest.approx(fit_kalman, abs=0.02)
+    assert m["fit_energy"] >= fit_kalman - 1.5
+    assert m["status"] == "ok" and m["rho_A_identified"] < 1.0 and m["rho_A_w"] < 1.0
+    assert m["horizon_criterion"] == "fpe" and m["n_poles_stabilized"] == 0
+
+
+def test_sensor_noise_is_added_after_simulation(compose_cfg, gl_cache):
+    base = ["solver=ginzburg_landau", f"data.cache_dir={gl_cache}", "progress=false"]
+    cfg0 = OmegaConf.to_object(compose_cfg(base))
+    cfg1 = OmegaConf.to_object(compose_cfg([*base, "solver.sensor_noise=0.1"]))
+    cfg2 = OmegaConf.to_object(compose_cfg([*base, "solver.sensor_noise=0.1", "solver.sensor_noise_seed=5"]))
+    assert P.solver_key(cfg0, 1, 100) == P.solver_key(cfg1, 1, 100) == P.solver_key(cfg2, 1, 100)
+    plan = make_plan(cfg0)
+    learn0, test0 = P.get_datasets(cfg0, plan, gl_cache)
+    learn1, test1 = P.get_datasets(cfg1, plan, gl_cache)
+    again, _ = P.get_datasets(cfg1, plan, gl_cache)
+    other, _ = P.get_datasets(cfg2, plan, gl_cache)
+    assert learn1.path == learn0.path  # one dataset on disk for every noise level
+    G = 0.1 * gl.noise_response(cfg1.solver).sensor_variance
+    for g in (learn1.s - learn0.s, test1.s - test0.s):
+        assert np.var(g) == pytest.approx(G, rel=0.06)
+    np.testing.assert_array_equal(again.s, learn1.s)  # deterministic
+    n = test0.n_time
+    assert abs(np.corrcoef((learn1.s - learn0.s)[:n], test1.s - test0.s)[0, 1]) < 0.1  # learn and test independent
+    assert abs(np.corrcoef(learn1.s - learn0.s, other.s - learn0.s)[0, 1]) < 0.1  # another seed, other noise
+    np.testing.assert_array_equal(learn1.sensors["cp"], learn0.sensors["cp"])  # only s is noisy
+
+
+def test_a_diverged_observer_is_reported_as_diverged(compose_cfg, gl_cache, tmp_path, monkeypatch):
+    from dynobs import ident
+    from dynobs.run import execute
+    from dynobs.tracking.tables import summarize
+
+    markov = ident.METHODS["markov"]
+
+    def unstable(*args, **kwargs):  # the identified model with its poles pushed out
+        m = markov(*args, **kwargs)
+        return dataclasses.replace(m, A=1.05 * m.A)
+
+    monkeypatch.setitem(ident.METHODS, "markov", unstable)
+    overrides = ["solver=ginzburg_landau", f"data.cache_dir={gl_cache}", "tracking.figures=false",
+                 "tracking.rerun=false", f"tracking.results_table={tmp_path / 'results'}", "progress=false"]
+    with pytest.warns(RuntimeWarning) as caught:
+        metrics = execute(compose_cfg(overrides), tmp_path / "run", overrides)
+    assert any("A_s is unstable" in str(w.message) for w in caught)
+    assert metrics["status"] == "diverged" and metrics["rho_A_s"] >= 1.0
+    table = pd.read_parquet(tmp_path / "results.parquet")
+    assert list(table["status"]) == ["diverged"]
+    s = summarize(table, ["pod.k"])
+    assert s.loc[0, "n_diverged"] == 1 and s.loc[0, "n_ok"] == 0

@@ -40,7 +40,7 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
     "verify_solver": ("verify.grid",),
 }
 SECTION_KEY = "ident.section"
-METRICS = ("fit_energy", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
+METRICS = ("fit_energy", "fit_energy_oracle", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
 FINAL_STATUSES = ("ok", "failed", "killed", "diverged")
 
 

@@ -7,7 +7,7 @@ import pandas as pd
 
 from . import new_figure
 
-LABELS = {"ident.n_snap": r"$N_{snap}$", "pod.k": "k (POD modes)"}
+LABELS = {"ident.n_snap": r"$N_{snap}$", "pod.k": "k (POD modes)", "solver.sensor_noise": "G / var(s)"}
 
 
 def plot_fig10(summary: pd.DataFrame, key: str, metric: str = "fit_energy"):
@@ -17,7 +17,11 @@ def plot_fig10(summary: pd.DataFrame, key: str, metric: str = "fit_energy"):
     s = summary.sort_values(key)
     x = pd.to_numeric(s[key])
     ax.errorbar(x, s[f"{metric}_mean"], yerr=s[f"{metric}_std"], fmt="ko-", ecolor="tab:blue",
-                elinewidth=2, capsize=4)
+                elinewidth=2, capsize=4, label="observer")
+    if f"{metric}_oracle_mean" in s and s[f"{metric}_oracle_mean"].notna().any():  # the Wiener oracle beside it
+        ax.errorbar(x, s[f"{metric}_oracle_mean"], yerr=s[f"{metric}_oracle_std"], fmt="s--", color="tab:orange",
+                    capsize=3, label="Wiener oracle")
+        ax.legend(loc="lower right")
     lo = np.nanmin(s[f"{metric}_mean"] - s[f"{metric}_std"].fillna(0))
     ax.set_ylim(max(lo - 5, -50), 100)
     for _, r in s[(s["n_failed"] > 0) | (s["n_diverged"] > 0)].iterrows():
