@@ -58,13 +58,19 @@ def test_build_observer_forms_A_w_by_eq_4_8():
     np.testing.assert_allclose(ob.C, c_least_squares(s, Y))
 
 
-@pytest.mark.xfail(strict=True, reason="past-input subspace identification is not a consistent estimator of the "
-                   "Kalman predictor when s is a noisy measurement of a non-convective state: A~_w is off by 20-200%")
-def test_A_w_recovers_the_flow_matrix_of_a_markov_system():
+@pytest.mark.parametrize("method", [
+    pytest.param("subspace", marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+        "past-input subspace identification is not a consistent estimator of the Kalman predictor when s is "
+        "a noisy measurement of a non-convective state: A~_w is off by ~100%"))),
+    pytest.param("markov", marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+        "the Wiener-filter Markov parameters realized at order n give A~_w 22% off on this "
+        "non-convective system (C~ is right to 1%)"))),
+])
+def test_A_w_recovers_the_flow_matrix_of_a_markov_system(method):
     """Where the POD coefficients are the whole state, Y(n+1) = A_w Y(n) + B_w w(n),
     s = C Y + g, identification gives the Kalman predictor A_s = A_w - L C, C~ (4.6) is
     consistent, and (4.8) gives A_w back."""
-    from dynobs.ident import identify
+    from dynobs.ident import identify_markov, identify_subspace
 
     rng = np.random.default_rng(6)
     n, N = 4, 40000
@@ -77,7 +83,10 @@ def test_A_w_recovers_the_flow_matrix_of_a_markov_system():
         Y[:, k + 1] = A_w @ Y[:, k] + B_w @ w[:, k]
     s = (C @ Y)[0]
     s = s + 0.1 * s.std() * rng.standard_normal(N)
-    model = identify(s[None], Y, n, past_horizon=40, future_horizon=4, stabilize="none")
+    if method == "subspace":
+        model = identify_subspace(s[None], Y, n, past_horizon=40, future_horizon=4, stabilize="none")
+    else:
+        model = identify_markov(s[None], Y, n, C_w=c_least_squares(s, Y))
     ob = build_observer(model, s, Y)
     err = np.linalg.norm(ob.A_w - A_w) / np.linalg.norm(A_w)
     print(f"|A~_w - A_w| / |A_w| = {err:.4f}; |C~ - C| / |C| = {np.linalg.norm(ob.C - C) / np.linalg.norm(C):.4f}")
@@ -118,9 +127,7 @@ def test_c_tilde_by_least_squares_matches_its_definition(tmp_path):
 
 @pytest.mark.parametrize("energy", [
     0.99,
-    pytest.param(0.999, marks=pytest.mark.xfail(
-        strict=True, reason="on the modes past 99% of the energy (r = 6 on GL) A~_w predicts one step 9x worse "
-        "than A_proj (6.7% against 0.74%): the identified A~_s, L~ are not determined by the data there")),
+    0.999,
 ])
 def test_A_w_tracks_the_projected_dynamics_of_ginzburg_landau(gl_run, energy):
     """Eq. (4.8) on GL, where the truth is known.
