@@ -10,6 +10,8 @@ defaults:
   - control: none
   - solver: blasius
   - experiment: null
+  # per-flow settings of an experiment (conf/solver_experiment/<solver>_<experiment>.yaml), if any
+  - optional solver_experiment: ${solver}_${experiment}
   - override hydra/launcher: local
   - _self_
 
@@ -34,6 +36,8 @@ hydra:
         python -m dynobs.run experiment=stability             §2.2, Figures 2-3
         python -m dynobs.run experiment=verify_solver         the solver against stability theory
         python -m dynobs.run -m +sweep=fig10_nsnap            Figure 10(a) (also +sweep=fig10_k)
+        python -m dynobs.run experiment=control               §6, Figure 16 (control=lqr_energy | lqr_cp)
+        python -m dynobs.run -m +sweep=control_weight         §6 trade-off: reduction against u_rms over l
         python -m dynobs.run --cfg job                        print the composed config
         python -m dynobs.sweep <sweep dir>                    aggregate a sweep by hand
         rerun <run dir>/run.rrd                               open a recording

@@ -26,7 +26,7 @@ from .tracking.config import TrackingConfig
 from .validation import ValidationConfig
 
 #: the tasks ``python -m dynobs.run task=...`` can run (see :data:`dynobs.run.TASKS`)
-TASK_NAMES = ("observer", "stability", "verify_solver")
+TASK_NAMES = ("observer", "stability", "verify_solver", "control")
 
 
 @dataclass
@@ -43,7 +43,7 @@ class RunConfig:
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
-    task: str = "observer"  #: which task runs: observer | stability | verify_solver
+    task: str = "observer"  #: which task runs: observer | stability | verify_solver | control
     progress: bool = True  #: progress bars on long work
 
 

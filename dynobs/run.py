@@ -49,12 +49,14 @@ class Task:
 
 def _tasks() -> dict[str, Task]:
     from . import pipeline as P
+    from . import pipeline_control as PC
     from .tracking import artefacts as A
 
     return {
         "observer": Task(P.run_observer_task, A.write_observer_artefacts, plans=True),
         "stability": Task(P.run_stability_task, A.write_stability_artefacts),
         "verify_solver": Task(P.run_verify_task, A.write_verify_artefacts),
+        "control": Task(PC.run_control_task, A.write_control_artefacts, plans=True),
     }
 
 
@@ -92,7 +94,11 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
         check_known_keys(tree)
         cfg = OmegaConf.to_object(dcfg)
         validate_task(cfg)
-        plan = make_plan(cfg) if cfg.task == "observer" else None
+        plan = make_plan(cfg) if cfg.task in ("observer", "control") else None
+        if cfg.task == "control":
+            from .pipeline_control import check_control
+
+            check_control(cfg, plan)
     except ConfigError:
         raise
     except (ValueError, TypeError, KeyError) as exc:

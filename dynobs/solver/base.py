@@ -24,8 +24,15 @@ config key; loaded on first use by :func:`get_solver`) that satisfies
     streamwise position of the input sensor s (for the diagnostics of §4.6).
 
 Optional: ``true_system(cfg)`` -> :class:`TrueSystem`, the discrete-time
-state-space model of the sampled system (used by oracle tests and by the
-Galerkin comparison of §5.1 of [1]).
+state-space model of the sampled system (used by oracle tests, by the
+Galerkin comparison of §5.1 and by the LQG reference of §6 of [1]).
+
+For §6 (control), a solver with an actuator also provides
+``simulate(..., u=array)`` (the actuator signal u(n), held over each interval,
+added to the forcing), ``actuator_response(cfg, *, cache_dir, progress)`` ->
+:class:`InputResponse` (the sampled response to one held unit pulse of u) and
+``simulate_closed_loop(cfg, controller, *, n_time, rng, ...)`` (direct time
+stepping with u(n) = controller(n, history)).
 """
 
 from __future__ import annotations
@@ -87,6 +94,10 @@ class TrueSystem:
         Variance of w(n).
     G : float
         Variance of the sensor noise g(n).
+    B_u : (n, 1) real or None
+        Input matrix of the actuator u(n) (§6 of [1]), held over each interval.
+    snap_weights : (n_space,) or None
+        Quadrature weights of the snapshot vector: E = V^T diag(snap_weights) V.
     """
 
     A: np.ndarray
@@ -96,3 +107,29 @@ class TrueSystem:
     M_snap: np.ndarray
     W: float
     G: float
+    B_u: np.ndarray | None = None
+    snap_weights: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class InputResponse:
+    """Sampled response to a unit input held on [0, dt): h(k), k = 0..K (h(0) = 0).
+
+    Attributes
+    ----------
+    snapshots : (K+1, n_space) ndarray
+        Snapshot vector at the lags (may be a read-only memmap).
+    signals : dict name -> (K+1,) ndarray
+        At least ``s`` and ``cp``.
+    dt : float
+        Sampling interval.
+    """
+
+    snapshots: np.ndarray
+    signals: dict
+    dt: float
+
+    @property
+    def n_lags(self) -> int:
+        """K: the number of lags after 0."""
+        return self.snapshots.shape[0] - 1

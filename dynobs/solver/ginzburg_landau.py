@@ -37,7 +37,7 @@ import scipy.linalg as sla
 
 from ..data import DatasetWriter, SnapshotGrid
 from .spectral import chebyshev, trapezoid_weights
-from .base import TrueSystem
+from .base import InputResponse, TrueSystem
 
 
 @dataclass
@@ -62,6 +62,9 @@ class Config:
     x_cp: float = 12.0  #: downstream sensor cp
     sigma_sensor: float = 1.0
     window: list[float] = field(default_factory=lambda: [-8.0, 20.0])  #: snapshot window
+    x_u: float = -3.0  #: centre of the actuator B_u (§6 of [1]: downstream of the sensor s)
+    sigma_u: float = 1.0
+    impulse_time: float = 1000.0  #: length of the stored actuator impulse response (fast closed loop)
 
 
 def input_sensor_x(cfg: Config) -> float:
@@ -83,11 +86,15 @@ def validate(cfg: Config) -> None:
             f"solver.window must be [lo, hi] inside (-{cfg.half_length}, {cfg.half_length}), "
             f"got {list(cfg.window)}"
         )
-    for key in ("x_w", "x_s", "x_cp"):
+    for key in ("x_w", "x_s", "x_cp", "x_u"):
         if not abs(getattr(cfg, key)) < cfg.half_length:
             raise ValueError(f"solver.{key}={getattr(cfg, key)} lies outside the domain")
     if cfg.W < 0 or cfg.G < 0:
         raise ValueError("solver.W and solver.G are variances and must be >= 0")
+    if not cfg.sigma_u > 0:
+        raise ValueError(f"solver.sigma_u={cfg.sigma_u} must be > 0")
+    if not cfg.impulse_time >= 10 * cfg.dt:
+        raise ValueError(f"solver.impulse_time={cfg.impulse_time} must be >= 10 * solver.dt = {10 * cfg.dt:g}")
 
 
 @dataclass(frozen=True)
@@ -164,6 +171,8 @@ def _discrete(cfg_items: tuple) -> dict:
     M[: 2 * n, -1] = fw * h
     E = sla.expm(M)
     Ah, gam = E[: 2 * n, : 2 * n], E[: 2 * n, -1]
+    M[: 2 * n, -1] = np.concatenate([_gauss(op.x, cfg.x_u, cfg.sigma_u), np.zeros(n)]) * h
+    gam_u = sla.expm(M)[: 2 * n, -1]  # the actuator's Gaussian, same quadrature
     # forcing of the sub-steps k = 0..n_sub-1 seen at the end of the interval
     cols = []
     v = gam.copy()
@@ -171,13 +180,17 @@ def _discrete(cfg_items: tuple) -> dict:
         cols.append(v)
         v = Ah @ v
     B_d = np.stack(cols[::-1], axis=1)  # column k multiplies w_k, k = 0 first
+    # the actuator signal is held over the whole interval (zero-order hold): the sum of its sub-steps
+    B_u = np.zeros(2 * n)
+    for _ in range(cfg.n_sub):
+        B_u = Ah @ B_u + gam_u
     A_d = np.linalg.matrix_power(Ah, cfg.n_sub)
     w = op.weights
     C_s = np.concatenate([_gauss(op.x, cfg.x_s, cfg.sigma_sensor) * w, np.zeros(n)])
     C_cp = np.concatenate([_gauss(op.x, cfg.x_cp, cfg.sigma_sensor) * w, np.zeros(n)])
     lo, hi = cfg.window
     win = np.flatnonzero((op.x >= lo) & (op.x <= hi))
-    return dict(op=op, A_d=A_d, B_d=B_d, C_s=C_s, C_cp=C_cp, win=win)
+    return dict(op=op, A_d=A_d, B_d=B_d, B_u=B_u, C_s=C_s, C_cp=C_cp, win=win)
 
 
 def _key(cfg: Config) -> tuple:
@@ -208,15 +221,17 @@ def snapshot_layout(cfg: Config) -> tuple[SnapshotGrid, np.ndarray, np.ndarray]:
 
 
 def true_system(cfg: Config) -> TrueSystem:
-    """The exact sampled system (for oracle Kalman filters and tests).
+    """The exact sampled system (for oracle Kalman filters, the LQG reference of §6, tests).
 
     The forcing matrix has one column per noise sub-step, scaled so that
-    the driving noise has unit variance: B_w = B_d * sqrt(W / h).
+    the driving noise has unit variance: B_w = B_d * sqrt(W / h). The actuator
+    column B_u = int_0^dt exp(A tau) b_u dtau is that of a signal u(n) held over
+    each sampling interval (zero-order hold), b_u the Gaussian at ``x_u``.
     """
     validate(cfg)
     d = _discrete(_key(cfg))
     h = cfg.dt / cfg.n_sub
-    _, _, M = snapshot_layout(cfg)
+    _, weights, M = snapshot_layout(cfg)
     return TrueSystem(
         A=d["A_d"],
         B_w=d["B_d"] * np.sqrt(cfg.W / h),
@@ -225,7 +240,18 @@ def true_system(cfg: Config) -> TrueSystem:
         M_snap=M,
         W=1.0,
         G=cfg.G,
+        B_u=d["B_u"][:, None],
+        snap_weights=weights,
     )
+
+
+def _actuator_signal(u: np.ndarray | None, n_time: int) -> np.ndarray | None:
+    if u is None:
+        return None
+    u = np.asarray(u, dtype=float)
+    if u.shape != (n_time,):
+        raise ValueError(f"the actuator signal u has shape {u.shape}, expected ({n_time},) (one value per sample)")
+    return u
 
 
 def simulate(
@@ -235,9 +261,16 @@ def simulate(
     rng: np.random.Generator,
     path: Path,
     progress: bool = True,
+    u: np.ndarray | None = None,
 ) -> None:
-    """Simulate from rest for ``n_time`` samples and write the dataset at ``path``."""
+    """Simulate from rest for ``n_time`` samples and write the dataset at ``path``.
+
+    ``u`` (n_time,), optional: the actuator signal u(n), held over [n dt, (n+1) dt)
+    (§6 of [1]); it is stored as the signal ``u``. The generator is consumed
+    the same way with or without it.
+    """
     validate(cfg)
+    u = _actuator_signal(u, n_time)
     sys = true_system(cfg)
     grid, weights, M = snapshot_layout(cfg)
     n_state = sys.A.shape[0]
@@ -245,6 +278,8 @@ def simulate(
     w = rng.standard_normal((cfg.n_sub, n_time))
     g = rng.standard_normal(n_time) * np.sqrt(cfg.G)
     forcing = sys.B_w @ w  # (n_state, n_time): x(n+1) = A x(n) + forcing[:, n]
+    if u is not None:
+        forcing += sys.B_u @ u[None, :]
     X = np.empty((n_state, n_time))
     x = np.zeros(n_state)
     A = sys.A
@@ -272,17 +307,75 @@ def simulate(
         units="nondimensional (Ginzburg–Landau time and length)",
         n_state=n_state,
     )
+    signals = {"t": cfg.dt * np.arange(n_time), "s": s[0] + g, "cp": cp[0]}
+    if u is not None:
+        signals["u"] = u
     with DatasetWriter(
         path,
         n_time=n_time,
         grid=grid,
         weights=weights,
-        signal_names=("cp",),
+        signal_names=tuple(k for k in signals if k not in ("t", "s")),
         sensor_ops=ops,
         meta=meta,
     ) as out:
         out.write(
             0,
             (M @ X).T.astype(np.float32),
-            {"t": cfg.dt * np.arange(n_time), "s": s[0] + g, "cp": cp[0]},
+            signals,
         )
+
+
+def actuator_response(cfg: Config, *, cache_dir: Path | None = None, progress: bool = True) -> InputResponse:
+    """Response of the snapshots, ``s`` and ``cp`` to a unit actuator pulse held on [0, dt).
+
+    h(0) = 0 and h(k) = M A^(k-1) B_u for k = 1..K, K = ``impulse_time / dt`` (exact;
+    ``cache_dir`` and ``progress`` are accepted for the solver interface and unused).
+    """
+    validate(cfg)
+    sys = true_system(cfg)
+    K = int(round(cfg.impulse_time / cfg.dt))
+    X = np.zeros((sys.A.shape[0], K + 1))
+    x = sys.B_u[:, 0].copy()
+    for k in range(1, K + 1):
+        X[:, k] = x
+        x = sys.A @ x
+    return InputResponse(snapshots=(sys.M_snap @ X).T, dt=cfg.dt,
+                         signals={"s": (sys.C_s @ X)[0], "cp": (sys.C_sensors["cp"] @ X)[0]})
+
+
+def simulate_closed_loop(cfg: Config, controller, *, n_time: int, rng: np.random.Generator,
+                         progress: bool = True) -> dict[str, np.ndarray]:
+    """Direct stepping of the sampled system with the actuator driven by ``controller`` (§6 of [1]).
+
+    At each sample n the sensors are measured (``s`` with its noise g), then
+    u(n) = ``controller(n, history)`` is held over [n dt, (n+1) dt) together with the noise;
+    ``history`` maps ``t``, ``s``, ``cp`` (samples 0..n) and ``u`` (0..n-1) to read-only arrays.
+    The generator is consumed as by :func:`simulate` (the same w and g for the same seed).
+
+    Returns
+    -------
+    dict name -> ndarray
+        ``t``, ``s``, ``cp``, ``u``, ``energy`` (n_time,) and ``snapshots`` (n_time, n_space).
+    """
+    validate(cfg)
+    sys = true_system(cfg)
+    _, weights, M = snapshot_layout(cfg)
+    w = rng.standard_normal((cfg.n_sub, n_time))
+    g = rng.standard_normal(n_time) * np.sqrt(cfg.G)
+    forcing = sys.B_w @ w
+    b_u = sys.B_u[:, 0]
+    t = cfg.dt * np.arange(n_time)
+    s, cp, u = np.zeros(n_time), np.zeros(n_time), np.zeros(n_time)
+    snaps = np.zeros((n_time, M.shape[0]))
+    x = np.zeros(sys.A.shape[0])
+    for n in range(n_time):
+        s[n] = sys.C_s[0] @ x + g[n]
+        cp[n] = sys.C_sensors["cp"][0] @ x
+        snaps[n] = M @ x
+        hist = {"t": t[: n + 1], "s": s[: n + 1], "cp": cp[: n + 1], "u": u[:n]}
+        for a in hist.values():
+            a.flags.writeable = False
+        u[n] = float(controller(n, hist))
+        x = sys.A @ x + forcing[:, n] + b_u * u[n]
+    return {"t": t, "s": s, "cp": cp, "u": u, "energy": snaps**2 @ weights, "snapshots": snaps}

@@ -107,3 +107,27 @@ def report_numbers_of_sweep(summary: pd.DataFrame, keys: list[str], source: str)
 
 __all__ = ["write_observer_artefacts", "write_stability_artefacts", "write_verify_artefacts",
            "write_sweep_artefacts", "report_numbers_of_sweep"]
+
+
+# ---- §6: the control task ------------------------------------------------------------------------------
+
+
+def write_control_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
+    """Figure 16, the fields open vs closed loop, ``run.rrd`` and ``report.md`` of a control run."""
+    from .figures import control as fc
+    from .report import control_numbers
+
+    if cfg.tracking.figures:
+        ref = res.reference
+        F.save(fc.fig16_control(res.t, res.E_open, res.closed.E, res.closed.u, res.closed.s, res.cp_open,
+                                res.closed.cp, cfg.validation.window, objective=cfg.control.objective,
+                                E_reference=None if ref is None else ref.E,
+                                cp_reference=None if ref is None else ref.cp),
+               run_dir / "fig16_control.png")
+        if res.fields:
+            F.save(fc.control_fields(res.window.grid, [f[0] for f in res.fields], [f[1] for f in res.fields],
+                                     [f[2] for f in res.fields]), run_dir / "fig16_fields.png")
+    if cfg.tracking.rerun:
+        recordings.control_recording(cfg, res, run_dir / "run.rrd", recording_id=run_dir.name)
+    write_report(run_dir / "report.md", control_numbers(res.metrics, "this run"), title=run_dir.name,
+                 solver_name=cfg.solver.name, figures=sorted(run_dir.glob("fig*.png")))

@@ -121,3 +121,50 @@ def sweep_recording(path: Path, summary: pd.DataFrame, keys: list[str], *, recor
         rec.log_text("summary", "```\n" + summary.to_string(index=False) + "\n```")
         rec.send_blueprint(default_blueprint({}, [], bars, text_entities=["summary"]))
     return path
+
+
+# ---- §6: the control task ------------------------------------------------------------------------------
+
+OPEN_STYLE = ("uncontrolled", (220, 40, 40))
+CLOSED_STYLE = ("controlled", (20, 20, 20))
+REFERENCE_STYLE = ("LQG of the true system", (40, 90, 220))
+
+
+def control_recording(cfg: RunConfig, res, path: Path, *, recording_id: str) -> Path:
+    """§6: E(t), c_p(t) open and closed loop (and the true-system LQG), u(t), s(t), fields, metrics."""
+    st = max(1, cfg.tracking.series_stride)
+    t = res.t[::st]
+    cl, ref = res.closed, res.reference
+    series = {
+        "control/energy/open": (res.E_open, OPEN_STYLE),
+        "control/energy/closed": (cl.E, CLOSED_STYLE),
+        "control/cp/open": (res.cp_open, OPEN_STYLE),
+        "control/cp/closed": (cl.cp, CLOSED_STYLE),
+        "control/u": (cl.u, None),
+        "control/s": (cl.s, None),
+    }
+    if ref is not None:
+        series["control/energy/reference"] = (ref.E, REFERENCE_STYLE)
+        series["control/cp/reference"] = (ref.cp, REFERENCE_STYLE)
+        series["control/u_reference"] = (ref.u, REFERENCE_STYLE)
+    groups = {
+        "energy E(t) in the control window": [k for k in series if k.startswith("control/energy/")],
+        "actuator u(t)": ["control/u"] + (["control/u_reference"] if ref is not None else []),
+        "input sensor s(t)": ["control/s"],
+        "downstream sensor c_p(t)": [k for k in series if k.startswith("control/cp/")],
+    }
+    images = []
+    with RunRecording(path, recording_id=recording_id) as rec:
+        for name, (values, style) in series.items():
+            rec.log_series(name, t, np.asarray(values)[::st])
+            if style is not None:
+                rec.log_series_style(name, name=style[0], color=style[1])
+        if cfg.tracking.fields and res.fields:
+            for tt, V_open, V_closed in res.fields:
+                rec.log_image("control/fields/open", _sub(cfg, res.window.grid, V_open), t=tt)
+                rec.log_image("control/fields/closed", _sub(cfg, res.window.grid, V_closed), t=tt)
+            images = ["control/fields/open", "control/fields/closed"]
+        rec.log_bar_chart("control/pod_eigenvalues", res.pod.pod.eigenvalues[: max(100, res.pod.pod.k)])
+        rec.log_text("metrics", _metrics_table(res.metrics))
+        rec.send_blueprint(default_blueprint(groups, images, ["control/pod_eigenvalues"]))
+    return path

@@ -44,6 +44,8 @@ ROWS: tuple[tuple[str, str], ...] = (
     ("first_mode_at_sensor", "python -m dynobs.run"),
     ("nsnap_saturation", "python -m dynobs.run -m +sweep=fig10_nsnap"),
     ("k_plateau", "python -m dynobs.run -m +sweep=fig10_k"),
+    ("energy_reduction", "python -m dynobs.run experiment=control"),
+    ("cp_rms_reduction", "python -m dynobs.run experiment=control control=lqr_cp"),
 )
 
 Numbers = Mapping[str, tuple[Any, str]]
@@ -61,6 +63,14 @@ def observer_numbers(metrics: Mapping[str, Any], source: str, group_velocity: fl
         out["t_conv"] = (metrics["t_conv_distance"] / group_velocity,
                          f"distance {metrics['t_conv_distance']:g} / v_g {group_velocity:.4g}")
     return out
+
+
+def control_numbers(metrics: Mapping[str, Any], source: str) -> dict:
+    """The report's §6 number from a control run: the reduction of the run's own objective."""
+    key = {"energy": "energy_reduction", "cp": "cp_rms_reduction"}.get(metrics.get("objective"))
+    if key is None or metrics.get(key) is None:
+        return {}
+    return {key: (metrics[key], source)}
 
 
 def stability_numbers(metrics: Mapping[str, Any], source: str) -> dict:
@@ -134,7 +144,8 @@ def _fmt(v: Any) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dynobs.tracking.report", description=__doc__.split("\n\n")[0])
     ap.add_argument("run_dir", type=Path, help="an observer run directory (report.md is written there)")
-    ap.add_argument("others", type=Path, nargs="*", help="stability run directories and sweep directories")
+    ap.add_argument("others", type=Path, nargs="*",
+                    help="stability and control run directories and sweep directories")
     a = ap.parse_args(argv)
     metrics = json.loads((a.run_dir / "metrics.json").read_text())
     row = json.loads((a.run_dir / "row.json").read_text()) if (a.run_dir / "row.json").exists() else {}
@@ -148,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         elif (d / "metrics.json").exists():
             m = json.loads((d / "metrics.json").read_text())
             numbers.update(stability_numbers(m, str(d)))
+            numbers.update(control_numbers(m, str(d)))
             vg = m.get("group_velocity", vg)
     numbers.update(observer_numbers(metrics, "this run", vg))
     figs = sorted(a.run_dir.glob("fig*.png")) + [p for d in a.others for p in sorted(d.glob("fig*.png"))]

@@ -11,8 +11,8 @@ Layout
 ``operators``  what to solve: M, L, F_w, B_u, sensor rows C, snapshot map
                (:func:`build_system` -> :class:`BlasiusSystem`)
 ``stepper``    how to step: Crank--Nicolson with one block-tridiagonal factorisation
-``run``        :func:`simulate` (solver interface), :func:`simulate_closed_loop`,
-               :func:`impulse_response`
+``run``        :func:`simulate` (solver interface, with an optional actuator signal),
+               :func:`simulate_closed_loop`, :func:`impulse_response`, :func:`actuator_response`
 
 Grid presets (measured on the 2-core Xeon of this project; see benchmarks/bench_solver.py)
 -----------------------------------------------------------------------------------------
@@ -32,11 +32,12 @@ References
 
 from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
-from .run import ImpulseResponse, draw_noise, impulse_response, simulate, simulate_closed_loop
+from .run import (ImpulseResponse, actuator_response, draw_noise, impulse_response, simulate,
+                  simulate_closed_loop)
 from .stepper import BlockTridiagLU, CrankNicolson
 
 __all__ = [
     "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "BlasiusSystem", "build_system",
-    "ImpulseResponse", "draw_noise", "impulse_response", "simulate", "simulate_closed_loop",
+    "ImpulseResponse", "actuator_response", "draw_noise", "impulse_response", "simulate", "simulate_closed_loop",
     "BlockTridiagLU", "CrankNicolson",
 ]

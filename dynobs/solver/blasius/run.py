@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 
 from dynobs.data import DatasetWriter, config_hash, save_npz_atomic, write_json_atomic
 from dynobs.progress import progress as progress_bar
+from dynobs.solver.base import InputResponse
 
 from .config import Config, config_dict, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
@@ -225,7 +226,8 @@ def _impulse_cache_dir(cfg: Config, path: Path) -> Path | None:
 
 
 def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path | str,
-             progress: bool = True, system: BlasiusSystem | None = None) -> None:
+             progress: bool = True, system: BlasiusSystem | None = None,
+             u: NDArray | None = None) -> None:
     """Forced simulation from rest, written as a dataset at ``path`` (solver interface).
 
     Parameters
@@ -242,6 +244,11 @@ def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path |
         Show progress bars.
     system : BlasiusSystem, optional
         A prebuilt system for ``cfg``.
+    u : (n_time,) ndarray, optional
+        The actuator signal u(n) of section 6 of [1], held over [n dt, (n+1) dt) through
+        B_u (zero during the spin-up); stored as the signal ``u``. With the ``impulse``
+        method its response is the convolution with the actuator's impulse response
+        (computed once and cached like the noise's).
 
     Notes
     -----
@@ -254,11 +261,14 @@ def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path |
         raise ValueError(f"n_time={n_time} must be >= 1")
     path = Path(path)
     w, g, n_spin = draw_noise(cfg, n_time, rng)
+    u_full = _actuator_input(u, n_spin, n_time)
     system = system or build_system(cfg)
     names = system.sensor_names
-    meta = _dataset_meta(cfg, system, dict(method=cfg.method, noise_sha=_sha(w, g)))
+    sha = _sha(w, g) if u_full is None else _sha(w, g, u_full)
+    meta = _dataset_meta(cfg, system, dict(method=cfg.method, noise_sha=sha))
+    extra = () if u_full is None else ("u",)
     with DatasetWriter(path, n_time=n_time, grid=system.snap_grid, weights=system.snap_weights,
-                       signal_names=names[1:], sensor_ops=system.snap_ops, meta=meta,
+                       signal_names=names[1:] + extra, sensor_ops=system.snap_ops, meta=meta,
                        keep_partial=True) as wr:
         ck = wr.partial / "checkpoint.npz"
         state = None
@@ -271,9 +281,27 @@ def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path |
         if cfg.method == "impulse":
             ir = impulse_response(system, cache_dir=_impulse_cache_dir(cfg, path), progress=progress)
             wr.meta["impulse_tail_ratio"] = ir.tail_ratio
-            _write_convolution(wr, ir, w, g, n_spin, n_time, names, cfg, state, progress)
+            inputs = [(ir, w)]
+            if u_full is not None:
+                ir_u = impulse_response(system, input="u", cache_dir=_impulse_cache_dir(cfg, path),
+                                        progress=progress)
+                wr.meta["impulse_tail_ratio_u"] = ir_u.tail_ratio
+                inputs.append((ir_u, u_full))
+            _write_convolution(wr, inputs, g, n_spin, n_time, names, cfg, state, progress)
         else:
-            _write_direct(wr, system, w, g, n_spin, n_time, names, cfg, state, progress)
+            _write_direct(wr, system, w, g, n_spin, n_time, names, cfg, state, progress, u_full)
+        if u_full is not None:
+            wr.signals[len(wr.signal_names) - 1] = u_full[n_spin:]
+
+
+def _actuator_input(u: NDArray | None, n_spin: int, n_time: int) -> NDArray | None:
+    """u on every interval, spin-up (zeros) first, like the noise w; None without an actuator."""
+    if u is None:
+        return None
+    u = np.asarray(u, dtype=float)
+    if u.shape != (n_time,):
+        raise ValueError(f"the actuator signal u has shape {u.shape}, expected ({n_time},)")
+    return np.concatenate([np.zeros(n_spin), u])
 
 
 def _sha(*arrays: NDArray) -> str:
@@ -290,29 +318,31 @@ def _fft_conv(h: NDArray, wf: NDArray, nfft: int, n_spin: int, n_time: int) -> N
     return sfft.irfft(hf, n=nfft, axis=0, workers=1)[n_spin:n_spin + n_time]
 
 
-def _write_convolution(wr: DatasetWriter, ir: ImpulseResponse, w: NDArray, g: NDArray,
+def _write_convolution(wr: DatasetWriter, inputs: list[tuple[ImpulseResponse, NDArray]], g: NDArray,
                        n_spin: int, n_time: int, names: tuple, cfg: Config,
                        state: dict | None, progress: bool) -> None:
-    K = ir.snapshots.shape[0] - 1
-    nfft = sfft.next_fast_len(len(w) + K + 1, real=True)
-    wf = sfft.rfft(w, n=nfft)
+    """Sum over the inputs (noise w, actuator u) of their impulse responses convolved with them."""
+    K = max(ir.snapshots.shape[0] - 1 for ir, _ in inputs)
+    nfft = sfft.next_fast_len(len(inputs[0][1]) + K + 1, real=True)
+    fts = [(ir, sfft.rfft(x, n=nfft)) for ir, x in inputs]
     t = cfg.dt * np.arange(n_time)
     if state is None:  # signals first (cheap), then snapshot chunks
-        sig = _fft_conv(ir.signals.T, wf, nfft, n_spin, n_time).T
+        sig = sum(_fft_conv(ir.signals.T, xf, nfft, n_spin, n_time) for ir, xf in fts).T
         sig[0] += g  # sensor noise on s, Eq. (2.3)
         for j, nm in enumerate(("t",) + names):
             wr.signals[j] = t if nm == "t" else sig[j - 1]
         c0 = 0
     else:
         c0 = int(state["c0"])
-    ns = ir.snapshots.shape[1]
+    ns = inputs[0][0].snapshots.shape[1]
     chunk = max(64, int(_CHUNK_BYTES // (16 * nfft)))
     last = time.monotonic()
     with progress_bar(ns, "snapshots (FFT convolution)", unit="entry", enabled=progress, initial=c0,
                       unit_scale=True) as bar:
         while c0 < ns:
             c1 = min(ns, c0 + chunk)
-            wr.snapshots[:, c0:c1] = _fft_conv(ir.snapshots[:, c0:c1], wf, nfft, n_spin, n_time)
+            wr.snapshots[:, c0:c1] = sum(_fft_conv(ir.snapshots[:, c0:c1], xf, nfft, n_spin, n_time)
+                                         for ir, xf in fts)
             bar.update(c1 - c0)
             c0 = c1
             if time.monotonic() - last > cfg.checkpoint_seconds and c0 < ns:
@@ -323,13 +353,18 @@ def _write_convolution(wr: DatasetWriter, ir: ImpulseResponse, w: NDArray, g: ND
 
 
 def _write_direct(wr: DatasetWriter, system: BlasiusSystem, w: NDArray, g: NDArray, n_spin: int,
-                  n_time: int, names: tuple, cfg: Config, state: dict | None, progress: bool) -> None:
+                  n_time: int, names: tuple, cfg: Config, state: dict | None, progress: bool,
+                  u: NDArray | None = None) -> None:
     gp = system.grid
     cn = CrankNicolson(system, gp.dt_internal)
+
+    def force(m: int) -> NDArray:  # F_w w + B_u u held over interval m
+        return system.F_w * w[m] if u is None else system.F_w * w[m] + system.B_u * u[m]
+
     if state is None:
         psi = np.zeros(system.n)
         for m in range(n_spin):
-            psi = cn.advance(psi, gp.substeps, system.F_w * w[m])
+            psi = cn.advance(psi, gp.substeps, force(m))
         n0 = 0
     else:
         n0, psi = int(state["n"]), state["psi"].copy()
@@ -344,9 +379,11 @@ def _write_direct(wr: DatasetWriter, system: BlasiusSystem, w: NDArray, g: NDArr
             for i in range(m):
                 snaps[i] = system.snapshot(psi)
                 sig[:, i] = system.sensors(psi)
-                psi = cn.advance(psi, gp.substeps, system.F_w * w[n_spin + n + i])
+                psi = cn.advance(psi, gp.substeps, force(n_spin + n + i))
             sig[0] += g[n:n + m]
             d = {nm: sig[j] for j, nm in enumerate(names)}
+            if u is not None:
+                d["u"] = u[n_spin + n:n_spin + n + m]
             d["t"] = cfg.dt * np.arange(n, n + m)
             wr.write(n, snaps, d)
             n += m
@@ -440,3 +477,23 @@ def simulate_closed_loop(cfg: Config, controller: Controller, *, n_time: int,
             shutil.rmtree(writer.partial, ignore_errors=True)
         raise
     return out
+
+
+# ---------------------------------------------------------------------------
+# the actuator's response (solver interface of section 6)
+# ---------------------------------------------------------------------------
+
+def actuator_response(cfg: Config, *, cache_dir: Path | str | None = None, progress: bool = True,
+                      system: BlasiusSystem | None = None) -> InputResponse:
+    """Response of snapshots, ``s`` and ``cp`` to a unit actuator pulse held on [0, dt) (solver interface).
+
+    ``cache_dir`` is the datasets directory: the response is cached where
+    :func:`simulate` caches the impulse responses (``solver.impulse_cache``).
+    """
+    validate(cfg)
+    system = system or build_system(cfg)
+    where = None if cache_dir is None else _impulse_cache_dir(cfg, Path(cache_dir) / "dataset")
+    ir = impulse_response(system, input="u", cache_dir=where, progress=progress)
+    names = system.sensor_names
+    return InputResponse(ir.snapshots, {"s": ir.signals[names.index("s")], "cp": ir.signals[names.index("cp")]},
+                         cfg.dt)

@@ -1,0 +1,392 @@
+"""The control task of [1] (§6): identify the observer with the actuator, design the LQR,
+close the loop on the testing run's noise.
+
+control (§6):  actuator response (cached) -> learning run driven by w and a frequency-rich
+               u (cached) -> POD on the control window (cached) -> identification from
+               (s, u) to Y (6.1) -> LQR on (A~_w, B~_u) -> closed loop on impulse-response
+               convolutions (:mod:`dynobs.control.closed_loop`) -> open vs closed loop on
+               the same noise; the LQG of the true system as a reference where it is known.
+
+Kept apart from :mod:`dynobs.pipeline` (the tasks of §2-§4), whose data and POD helpers
+it reuses; like it, this module imports neither matplotlib nor rerun.
+
+References
+----------
+[1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from filelock import FileLock
+
+from . import ident as ident_mod
+from . import pod as pod_mod
+from .config import Plan, RunConfig, make_plan
+from .control import closed_loop as cl
+from .control.excitation import excitation_signal
+from .control.lqr import LQR, dare_residual, lqr_gain, weight_matrix
+from .control.model import ControlModel, control_model
+from .control.reference import exact_loop_spectral_radius, lqg_reference, reference_weight
+from .control.window import Window, restrict_window
+from .data import Dataset, cached_dataset, config_hash, save_npz_atomic
+from .paper import PAPER
+from .pipeline import StageTimer, solver_key
+from .solver import get_solver
+from .solver.base import InputResponse
+from .validation import energy, fit_percent
+
+log = logging.getLogger(__name__)
+
+
+def check_control(cfg: RunConfig, plan: Plan) -> int:
+    """Cross-checks of ``control.*`` against the run; returns the controller's first sample."""
+    c = cfg.control
+    c.validate()
+    if c.method != "lqr":
+        raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
+                         "or control=lqr_cp")
+    solver = get_solver(cfg.solver.name)
+    if not hasattr(solver, "actuator_response"):
+        raise ValueError(f"solver.name={cfg.solver.name!r} has no actuator; task=control needs one")
+    if c.window is not None:
+        lo, hi = _snapshot_x_range(cfg.solver)
+        if not lo <= c.window[0] < c.window[1] <= hi:
+            raise ValueError(f"control.window={list(c.window)} must lie inside the snapshot window x in "
+                             f"[{lo:g}, {hi:g}] of the data")
+    n0 = int(round(c.t_start / plan.dt))
+    if not n0 < plan.window[0]:
+        raise ValueError(f"control.t_start={c.t_start:g} must precede the evaluation window validation.window "
+                         f"starting at {plan.window[0] * plan.dt:g}")
+    t_end = (plan.n_test - 1) * plan.dt
+    for tf in c.fields_at:
+        if tf > t_end:
+            raise ValueError(f"control.fields_at contains {tf:g}, after the end of the testing run ({t_end:g})")
+    return n0
+
+
+def _snapshot_x_range(solver_cfg) -> tuple[float, float]:
+    """Streamwise extent of a solver's snapshot window (Blasius: ``snapshot``; GL: ``window``)."""
+    sn = getattr(solver_cfg, "snapshot", None)
+    if sn is not None:
+        return float(sn.x_min), float(sn.x_max)
+    return float(solver_cfg.window[0]), float(solver_cfg.window[1])
+
+
+# ---- data: the actuator's response and the learning run with excitation -------------------------------
+
+
+def get_actuator_response(cfg: RunConfig, cache_root: Path) -> InputResponse:
+    """The sampled response to one held unit pulse of u (solver interface; cached by the solver)."""
+    solver = get_solver(cfg.solver.name)
+    return solver.actuator_response(cfg.solver, cache_dir=cache_root / "datasets", progress=cfg.progress)
+
+
+def get_control_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
+    """The learning run driven by w and the excitation u, and the (open-loop) testing run.
+
+    The testing run is the observer task's (same cache entry); the learning run's key adds
+    the excitation to the solver config, seed and length.
+    """
+    solver = get_solver(cfg.solver.name)
+    ex = cfg.control.excitation
+    u = excitation_signal(ex, plan.n_learn, np.random.default_rng(ex.seed))
+    runs = (("learn-u", cfg.data.seed_learn, plan.n_learn, u), ("test", cfg.data.seed_test, plan.n_test, None))
+    out = []
+    for role, seed, n, uu in runs:
+        key = solver_key(cfg, seed, n)
+        if uu is not None:
+            key["excitation"] = dataclasses.asdict(ex)
+
+        def make(path: Path, seed=seed, n=n, uu=uu) -> None:
+            kw = {} if uu is None else {"u": uu}
+            solver.simulate(cfg.solver, n_time=n, rng=np.random.default_rng(seed), path=path,
+                            progress=cfg.progress, **kw)
+
+        out.append(cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}"))
+    return out[0], out[1]
+
+
+# ---- POD on the control window (§6: Omega_snap = (200, 700) x (0, 40)) ----------------------------------
+
+
+class _Restricted:
+    """(n_keep, n_time) view of a time-major snapshot array restricted to a window (for pod.project)."""
+
+    def __init__(self, data, mask: np.ndarray) -> None:
+        self.data, self.mask = data, mask
+        self.shape = (int(mask.sum()), data.shape[0])
+        self.ndim = 2
+
+    def __getitem__(self, key):
+        _, cols = key
+        return np.asarray(self.data[cols])[:, self.mask].T
+
+
+@dataclass(frozen=True)
+class ControlPOD:
+    """POD basis on the control window and the coefficients of both runs (Eq. 4.2a)."""
+
+    pod: pod_mod.POD
+    Y_learn: np.ndarray
+    Y_test: np.ndarray
+
+
+def get_control_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, win: Window,
+                    cache_root: Path) -> ControlPOD:
+    """POD of the learning run with excitation on the control window; cached with up to max(k, 100) modes."""
+    p = cfg.pod
+    key = {"learn": learn.path.name if learn.path else None, "test": test.path.name if test.path else None,
+           "window": None if cfg.control.window is None else list(cfg.control.window),
+           "n_snap_pod": p.n_snap_pod, "dt": p.dt, "t_start": p.t_start}
+    f = cache_root / "pod" / f"pod-control-{config_hash(key)}.npz"
+    f.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(f) + ".lock"):
+        if f.exists():
+            with np.load(f) as z:
+                if z["modes"].shape[1] >= p.k:
+                    basis = pod_mod.POD(z["modes"][:, : p.k], z["eigenvalues"], win.weights)
+                    return ControlPOD(basis, z["Y_learn"][: p.k], z["Y_test"][: p.k])
+        idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
+        X = win.restrict(np.asarray(learn.snapshot_data[idx])).T  # (n_keep, n_snap_pod)
+        basis = pod_mod.compute_pod(X, win.weights, p.k, chunk=p.chunk, n_keep=min(max(p.k, 100), p.n_snap_pod))
+        del X
+        Yl = pod_mod.project(basis, _Restricted(learn.snapshot_data, win.mask))  # Eq. (4.2a)
+        Yt = pod_mod.project(basis, _Restricted(test.snapshot_data, win.mask))
+        save_npz_atomic(f, modes=basis.modes, eigenvalues=basis.eigenvalues, Y_learn=Yl, Y_test=Yt)
+    return ControlPOD(basis.truncate(p.k), Yl[: p.k], Yt[: p.k])
+
+
+# ---- identification of (6.1) --------------------------------------------------------------------------
+
+
+def identify_control_model(cfg: RunConfig, plan: Plan, learn: Dataset,
+                           Y_learn: np.ndarray) -> tuple[ident_mod.StateSpace, ControlModel]:
+    """§6: the observer (6.1) identified from the inputs (s, u) to Y on the learning section."""
+    sec = plan.section
+    inputs = np.vstack([learn.s[sec], learn.sensors["u"][sec]])
+    y = Y_learn[:, sec]
+    opts = cfg.ident
+    p = opts.past_horizon
+    if p is None:  # the estimated delay (from s), within what the section supports with two inputs
+        p_max = ident_mod.max_past_horizon(plan.n_snap, opts.future_horizon, 2, y.shape[0])
+        p = max(-(-plan.order // 2), ident_mod.estimate_delay(inputs, y, max_lag=max(plan.order, p_max)))
+    model = ident_mod.METHODS[opts.method](
+        inputs, y, plan.order, past_horizon=p, future_horizon=opts.future_horizon,
+        instruments=opts.instruments, stabilize=opts.stabilize, estimate_x0=opts.estimate_x0,
+        instrument_energy=opts.instrument_energy)
+    return model, control_model(model, learn.s[sec], learn.sensors["cp"][sec], y)
+
+
+# ---- the task ------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """One closed loop on the testing run, with the open loop it is compared to.
+
+    Attributes
+    ----------
+    u, s, cp : (n_time,) ndarray
+        Actuator, input sensor and downstream sensor of the controlled flow.
+    E : (n_time,) ndarray
+        Energy in the control window, from the full fields.
+    Y : (k, n_time) ndarray or None
+        POD coefficients of the controlled flow (identified controller only).
+    metrics : dict
+    """
+
+    u: np.ndarray
+    s: np.ndarray
+    cp: np.ndarray
+    E: np.ndarray
+    Y: np.ndarray | None
+    metrics: dict
+
+
+@dataclass(frozen=True)
+class ControlResult:
+    """Everything the control task computed, for metrics, figures and the recording.
+
+    Attributes
+    ----------
+    plan : Plan
+    test : Dataset
+        The open-loop testing run.
+    window : Window
+    pod : ControlPOD
+    model : ident_mod.StateSpace
+    cmodel : ControlModel
+    lqr : LQR
+    t : (n_time,) ndarray
+    E_open, cp_open : (n_time,) ndarray
+        Energy in the control window and c_p of the uncontrolled flow.
+    closed : LoopResult
+        The identified controller.
+    reference : LoopResult or None
+        The LQG of the true system.
+    fields : list of (t, open, closed)
+        Snapshots (restricted to the window) at ``control.fields_at``.
+    n0 : int
+    metrics : dict
+    """
+
+    plan: Plan
+    test: Dataset
+    window: Window
+    pod: ControlPOD
+    model: ident_mod.StateSpace
+    cmodel: ControlModel
+    lqr: LQR
+    t: np.ndarray
+    E_open: np.ndarray
+    cp_open: np.ndarray
+    closed: LoopResult
+    reference: LoopResult | None
+    fields: list = field(default_factory=list)
+    n0: int = 0
+    metrics: dict = field(default_factory=dict)
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def reductions(E_open: np.ndarray, E: np.ndarray, cp_open: np.ndarray, cp: np.ndarray, u: np.ndarray,
+               window: tuple[int, int]) -> dict:
+    """§6 of [1]: % reduction of the mean energy and of the r.m.s. of c_p over ``window``, and u_rms."""
+    a, b = window
+    return {
+        "energy_reduction": 100.0 * (1.0 - E[a:b].mean() / E_open[a:b].mean()),
+        "cp_rms_reduction": 100.0 * (1.0 - _rms(cp[a:b]) / _rms(cp_open[a:b])),
+        "u_rms": _rms(u[a:b]),
+    }
+
+
+def _run_loop(ctrl: cl.Controller, test: Dataset, ir: InputResponse, win: Window,
+              n0: int) -> tuple[cl.LoopSignals, np.ndarray, np.ndarray, np.ndarray]:
+    """The closed loop of ``ctrl`` on the testing run: signals, c_p, and E open and closed."""
+    loop = cl.close_loop(ctrl, test.s, ir.signals["s"], n0)
+    cp = cl.add_response(test.sensors["cp"], ir.signals["cp"], loop.u)
+    E_open, E = cl.window_energy(test.snapshot_data, ir.snapshots, loop.u, win.weights, win.mask)
+    return loop, cp, E_open, E
+
+
+def run_control_task(cfg: RunConfig, plan: Plan | None = None) -> ControlResult:
+    """§6 of [1]: the controlled observer, its LQR and the closed loop on the testing run."""
+    plan = make_plan(cfg) if plan is None else plan
+    n0 = check_control(cfg, plan)
+    c = cfg.control
+    timer = StageTimer()
+    cache_root = Path(cfg.data.cache_dir)
+    with timer("data"):
+        log.info("actuator response and the learning run with excitation (cached under %s)", cache_root)
+        ir = get_actuator_response(cfg, cache_root)
+        learn, test = get_control_datasets(cfg, plan, cache_root)
+    win = restrict_window(test.grid, test.weights, c.window)
+    with timer("pod"):
+        log.info("POD of %d snapshots on the control window, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
+        pr = get_control_pod(cfg, plan, learn, test, win, cache_root)
+    with timer("ident"):
+        log.info("identification from (s, u), order %d", plan.order)
+        model, cm = identify_control_model(cfg, plan, learn, pr.Y_learn)
+    m: dict = {"rho_A_s": cm.rho_A_s, "rho_A_w": cm.rho_A_w, "rho_A_identified": model.rho_raw,
+               "n_poles_stabilized": model.n_stabilized, "past_horizon": int(model.past_horizon),
+               "pod_energy_10": pr.pod.energy_fraction(10)}
+    H_Y = pod_mod.project(pr.pod, np.asarray(win.restrict(ir.snapshots), dtype=float).T)  # (k, K+1)
+    with timer("validation"):
+        m.update(validate_control_model(cfg, plan, cm, test, pr.Y_test, ir, H_Y))
+    with timer("lqr"):
+        Q = weight_matrix(c.objective, cm.k, cm.C_p)
+        lq = lqr_gain(cm.A_w, cm.B_u, Q, c.weight)
+        m["dare_residual"] = dare_residual(cm.A_w, cm.B_u, Q, c.weight, lq.P)
+    ctrl = cl.Controller(cm.A_s, cm.L, cm.B_u, lq.K)
+    with timer("closed_loop"):
+        log.info("closed loop on the testing run (impulse-response convolutions) from t = %g", c.t_start)
+        loop, cp, E_open, E = _run_loop(ctrl, test, ir, win, n0)
+        cp_open = np.asarray(test.sensors["cp"], dtype=float)
+        Y_cl = cl.add_response(pr.Y_test, H_Y, loop.u)
+        closed = LoopResult(loop.u, loop.s, cp, E, Y_cl, reductions(E_open, E, cp_open, cp, loop.u, plan.window))
+        m.update(closed.metrics)
+        a, b = plan.window
+        m["energy_reduction_pod"] = 100.0 * (1.0 - energy(Y_cl)[a:b].mean() / energy(pr.Y_test)[a:b].mean())
+        m["rho_design"] = lq.rho  # A~_w + B~_u K, the model's closed loop
+        m["rho_feedforward"] = float(np.abs(np.linalg.eigvals(ctrl.A_s + ctrl.B_u @ ctrl.K)).max())
+    reference = None
+    solver = get_solver(cfg.solver.name)
+    exact = hasattr(solver, "true_system")
+    if not exact:  # the loop closed through the measured response u -> s
+        m["rho_closed_loop"] = cl.loop_spectral_radius(ctrl, ir.signals["s"])
+    else:  # the identified controller on the true sampled plant, exact
+        m["rho_closed_loop"] = exact_loop_spectral_radius(solver.true_system(cfg.solver), ctrl)
+    if c.reference and exact:
+        with timer("reference"):
+            log.info("LQG of the true system (reference)")
+            sysd = solver.true_system(cfg.solver)
+            reference = reference_loop(cfg, sysd, test, ir, win, n0, plan.window)
+        m.update({f"ref_{k}": v for k, v in reference.metrics.items()})
+        for k in ("energy_reduction", "cp_rms_reduction"):
+            m[f"gap_{k}"] = m[f"ref_{k}"] - m[k]
+    m["objective"], m["weight"] = c.objective, float(c.weight)
+    objective_key = "energy_reduction" if c.objective == "energy" else "cp_rms_reduction"
+    m["reduction"] = m[objective_key]  # the reduction of the run's own objective
+    if reference is not None:
+        m["ref_reduction"] = m[f"ref_{objective_key}"]
+    if cfg.solver.name == "blasius":
+        for k in ("energy_reduction", "cp_rms_reduction"):
+            m[f"paper_{k}"] = PAPER[k].value
+    finite = all(np.all(np.isfinite(x)) for x in (closed.u, closed.E, closed.cp))
+    if not finite or m["rho_closed_loop"] >= 1.0:
+        m["status"] = "diverged"
+        m["error"] = f"closed loop unstable: spectral radius {m['rho_closed_loop']:.6f}"
+    fields = []
+    for tf in c.fields_at:
+        n = test.index_of(tf, key="control.fields_at")
+        V_ol = win.restrict(np.asarray(test.snapshot_data[n], dtype=float))
+        V_cl = cl.field_at(V_ol, win.restrict(ir.snapshots), closed.u, n)
+        fields.append((float(test.t[n]), V_ol, V_cl))
+    m.update({f"seconds_{k}": s for k, s in timer.seconds.items()})
+    log.info("energy reduction %.2f%%, c_p r.m.s. reduction %.2f%%, u_rms %.4g, closed-loop spectral radius %.6f",
+             m["energy_reduction"], m["cp_rms_reduction"], m["u_rms"], m["rho_closed_loop"])
+    return ControlResult(plan, test, win, pr, model, cm, lq, np.asarray(test.t), E_open, cp_open, closed,
+                         reference, fields, n0, m)
+
+
+def validate_control_model(cfg: RunConfig, plan: Plan, cm: ControlModel, test: Dataset, Y_test: np.ndarray,
+                           ir: InputResponse, H_Y: np.ndarray) -> dict:
+    """FIT (4.9) of the energy of (6.1) on the testing run, without u and with a second excitation.
+
+    The validation run with both inputs is the testing run plus the response to an
+    independent excitation (``control.excitation.seed_test``), by the convolution (*) of
+    :mod:`dynobs.control.closed_loop`.
+    """
+    ex = cfg.control.excitation
+    u_val = excitation_signal(ex, plan.n_test, np.random.default_rng(ex.seed_test))
+    Y_val = cl.add_response(Y_test, H_Y, u_val)
+    s_val = cl.add_response(test.s, ir.signals["s"], u_val)
+    n0, (a, b) = plan.val_i0, plan.window
+    out = {}
+    for name, Y, s, u in (("fit_energy", Y_test, test.s, np.zeros(plan.n_test)),
+                          ("fit_energy_both", Y_val, s_val, u_val)):
+        Y_e = cm.estimate(s[n0:], u[n0:])  # Eq. (6.1) from Y_e = 0
+        out[name] = fit_percent(energy(Y)[a:b], energy(Y_e)[a - n0 : b - n0])  # Eq. (4.9)
+    E_u = energy(Y_val - Y_test)[a:b].mean()
+    out["excitation_energy_ratio"] = float(E_u / energy(Y_test)[a:b].mean())
+    return out
+
+
+def reference_loop(cfg: RunConfig, sysd, test: Dataset, ir: InputResponse, win: Window, n0: int,
+                   window: tuple[int, int]) -> LoopResult:
+    """The closed loop of the true system's LQG (:mod:`dynobs.control.reference`) on the testing run."""
+    c = cfg.control
+    Q = reference_weight(sysd, c.objective, win.mask, win.weights)
+    rc, _ = lqg_reference(sysd, Q, c.weight)
+    loop, cp, E_open, E = _run_loop(rc, test, ir, win, n0)
+    met = reductions(E_open, E, np.asarray(test.sensors["cp"], dtype=float), cp, loop.u, window)
+    met["rho_closed_loop"] = exact_loop_spectral_radius(sysd, rc)
+    return LoopResult(loop.u, loop.s, cp, E, None, met)

@@ -1,0 +1,228 @@
+"""§6: the actuator model (6.1), the LQR, the fast closed loop and the true-system LQG reference."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from omegaconf import OmegaConf
+
+from dynobs.control.closed_loop import (Controller, ObserverController, add_response, close_loop,
+                                        loop_spectral_radius, window_energy)
+from dynobs.control.config import ControlConfig, ExcitationConfig
+from dynobs.control.excitation import excitation_signal
+from dynobs.control.lqr import dare_residual, lqr_gain, weight_matrix
+from dynobs.control.model import control_model
+from dynobs.control.reference import exact_loop_spectral_radius
+from dynobs.control.window import restrict_window
+from dynobs.data import SnapshotGrid, load_dataset
+from dynobs.ident import identify
+from dynobs.solver import ginzburg_landau as gl
+from dynobs.solver.base import TrueSystem
+
+
+def random_stable(n, n_u, n_y, seed, radius=(0.3, 0.95)):
+    rng = np.random.default_rng(seed)
+    blocks = []
+    while sum(b.shape[0] for b in blocks) < n:
+        r, th = rng.uniform(*radius), rng.uniform(0.1, 3.0)
+        if n - sum(b.shape[0] for b in blocks) >= 2:
+            blocks.append(r * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]))
+        else:
+            blocks.append(np.array([[r]]))
+    T = rng.standard_normal((n, n))
+    A = T @ sla.block_diag(*blocks) @ np.linalg.inv(T)
+    return A, rng.standard_normal((n, n_u)), rng.standard_normal((n_y, n))
+
+
+# ---- LQR ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("objective", ["energy", "cp"])
+def test_lqr_gain_is_python_controls_dlqr_with_the_papers_sign(objective):
+    import control as ct
+
+    A, B, C = random_stable(8, 1, 1, seed=4, radius=(0.6, 1.05))  # some poles outside the unit circle
+    weight = 0.7
+    Q = weight_matrix(objective, 8, C)
+    lq = lqr_gain(A, B, Q, weight)
+    K_pc, P_pc, _ = ct.dlqr(A, B, Q, np.array([[weight**2]]))
+    np.testing.assert_allclose(lq.K, -K_pc, rtol=1e-10, atol=1e-12)  # u = K x, python-control u = -K_pc x
+    P = sla.solve_discrete_are(A, B, Q, np.array([[weight**2]]))
+    np.testing.assert_allclose(lq.P, P, rtol=1e-9, atol=1e-12 * np.abs(P).max())
+    assert dare_residual(A, B, Q, weight, lq.P) < 1e-10
+    # a nearby P is not a solution: the residual is a real test
+    assert dare_residual(A, B, Q, weight, 1.01 * lq.P) > 1e-4
+    np.testing.assert_allclose(np.sort_complex(lq.eigenvalues), np.sort_complex(np.linalg.eigvals(A + B @ lq.K)),
+                               atol=1e-10)
+    assert np.abs(np.linalg.eigvals(A)).max() > 1.0 > lq.rho
+    # the optimal cost from x0 is x0^T P x0: sum of x^T Q x + l^2 u^2 along the closed loop
+    x = np.ones(8)
+    J = 0.0
+    for _ in range(3000):
+        u = lq.K @ x
+        J += x @ Q @ x + weight**2 * float(u @ u)
+        x = A @ x + B @ u
+    assert J == pytest.approx(np.ones(8) @ lq.P @ np.ones(8), rel=1e-9)
+
+
+def test_lqr_without_a_stabilising_solution_names_the_weight():
+    A = np.diag([1.2, 0.5])
+    B = np.array([[0.0], [1.0]])  # the unstable mode cannot be reached
+    with pytest.raises(ValueError, match="control.weight=1"):
+        lqr_gain(A, B, np.eye(2), 1.0)
+
+
+# ---- the controlled observer (6.1) --------------------------------------------------------------------
+
+
+def test_B_u_recovered_exactly_from_noiseless_data_with_two_inputs():
+    """A known system with inputs (s, u) and as many outputs as states: the observer (6.1)
+    written in output coordinates is unique, A~_s = C A C^-1 and [L~ B~_u] = C B, and noiseless
+    data recover it to round-off."""
+    n = 6
+    A, B, C = random_stable(n, 2, n, seed=7)
+    rng = np.random.default_rng(2)
+    N = 1500
+    inputs = rng.standard_normal((2, N))
+    x = np.zeros(n)
+    Y = np.empty((n, N))
+    for t in range(N):
+        Y[:, t] = C @ x
+        x = A @ x + B @ inputs[:, t]
+    m = identify(inputs, Y, n, past_horizon=8, future_horizon=4, stabilize="none")
+    cm = control_model(m, inputs[0], inputs[1], Y)
+    CB = C @ B
+    np.testing.assert_allclose(cm.B_u[:, 0], CB[:, 1], atol=1e-8 * np.abs(CB).max())
+    np.testing.assert_allclose(cm.L[:, 0], CB[:, 0], atol=1e-8 * np.abs(CB).max())
+    np.testing.assert_allclose(cm.A_s, C @ A @ np.linalg.inv(C), atol=1e-8)
+    # the observer (6.1) driven by both inputs reproduces the outputs
+    np.testing.assert_allclose(cm.estimate(inputs[0], inputs[1]), Y, atol=1e-7 * np.abs(Y).max())
+
+
+# ---- the fast closed loop -----------------------------------------------------------------------------
+
+
+def small_controller(n_y_state: int = 4, seed: int = 3, gain: float = 0.3) -> Controller:
+    A_s, L, K = random_stable(n_y_state, 1, 1, seed=seed, radius=(0.5, 0.9))
+    B_u = np.random.default_rng(seed).standard_normal((n_y_state, 1))
+    return Controller(A_s, L, 0.1 * B_u, gain * K)
+
+
+def test_fir_loop_spectral_radius_is_exact_for_an_fir_plant():
+    """A shift-register plant: its response u -> s is exactly finite, so the loop closed on the
+    impulse response has the spectrum of the full interconnection."""
+    n = 12
+    A = np.diag(np.ones(n - 1), -1)  # nilpotent: x_1 <- u, x_{i+1} <- x_i
+    B_u = np.zeros((n, 1))
+    B_u[0] = 1.0
+    C_s = np.random.default_rng(1).standard_normal((1, n))
+    sysd = TrueSystem(A=A, B_w=np.zeros((n, 1)), C_s=C_s, C_sensors={}, M_snap=np.eye(n), W=1.0, G=0.0, B_u=B_u)
+    h = np.concatenate([[0.0], [(C_s @ np.linalg.matrix_power(A, j - 1) @ B_u).item() for j in range(1, n + 1)]])
+    for gain in (0.3, 3.0):
+        ctrl = small_controller(gain=gain)
+        exact = exact_loop_spectral_radius(sysd, ctrl)
+        assert loop_spectral_radius(ctrl, h) == pytest.approx(exact, rel=1e-9)
+    assert exact > 1.0  # the large gain destabilises the loop: the radius sees it
+
+
+@pytest.fixture(scope="module")
+def gl_test_run(tmp_path_factory):
+    cfg = gl.Config()
+    path = tmp_path_factory.mktemp("gl") / "test"
+    gl.simulate(cfg, n_time=900, rng=np.random.default_rng(2), path=path)
+    return cfg, load_dataset(path), gl.actuator_response(cfg)
+
+
+def test_actuator_response_is_the_response_to_a_held_pulse(tmp_path):
+    cfg = dataclasses.replace(gl.Config(), W=0.0)
+    u = np.zeros(300)
+    u[0] = 1.0
+    gl.simulate(cfg, n_time=300, rng=np.random.default_rng(0), path=tmp_path / "pulse", u=u)
+    ds = load_dataset(tmp_path / "pulse")
+    ir = gl.actuator_response(cfg)
+    np.testing.assert_allclose(ds.s, ir.signals["s"][:300], atol=1e-13)
+    np.testing.assert_allclose(ds.sensors["cp"], ir.signals["cp"][:300], atol=1e-12)
+    np.testing.assert_allclose(ds.snapshot_data, ir.snapshots[:300], atol=1e-6 * np.abs(ir.snapshots).max())
+    np.testing.assert_array_equal(ds.sensors["u"], u)
+    assert ir.signals["s"][0] == 0.0  # strictly causal
+
+
+def test_fast_closed_loop_equals_direct_stepping_on_gl(gl_test_run):
+    """The loop closed on impulse-response convolutions of the testing run against the sampled
+    system stepped with the same controller: same u, s and c_p to round-off (900 samples = 450
+    time units, shorter than the stored response: no truncation)."""
+    cfg, test, ir = gl_test_run
+    ctrl = small_controller(gain=0.5)
+    n0 = 40
+    fast = close_loop(ctrl, test.s, ir.signals["s"], n0)
+    cp_fast = add_response(test.sensors["cp"], ir.signals["cp"], fast.u)
+    direct = gl.simulate_closed_loop(cfg, ObserverController(ctrl, n0), n_time=900, rng=np.random.default_rng(2))
+    assert np.abs(direct["u"]).max() > 0.1 * np.abs(test.s).max()  # the actuator matters
+    for name, a, b in (("u", fast.u, direct["u"]), ("s", fast.s, direct["s"]), ("cp", cp_fast, direct["cp"])):
+        err = np.abs(a - b).max() / np.abs(b).max()
+        assert err < 1e-9, (name, err)
+    mask = np.ones(test.weights.size, dtype=bool)
+    _, E = window_energy(test.snapshot_data, ir.snapshots, fast.u, test.weights, mask)
+    np.testing.assert_allclose(E, direct["energy"], rtol=1e-5, atol=1e-6 * direct["energy"].max())
+
+
+# ---- small pieces -------------------------------------------------------------------------------------
+
+
+def test_window_restriction_integrates_over_the_smaller_window():
+    x = np.linspace(150.0, 950.0, 801)
+    y = np.linspace(0.0, 40.0, 5)
+    grid = SnapshotGrid(("u", "v"), (5, 801), {"y": y, "x": x})
+    from dynobs.solver.spectral import trapezoid_weights
+
+    w2 = (trapezoid_weights(y)[:, None] * trapezoid_weights(x)[None, :]).ravel()
+    win = restrict_window(grid, np.concatenate([w2, w2]), [200.0, 700.0])
+    assert win.grid.shape == (5, 501) and win.n_space == 2 * 5 * 501
+    # int 1 dx dy over (200, 700) x (0, 40), each component; and int x dx dy
+    assert win.weights.sum() == pytest.approx(2 * 500.0 * 40.0, rel=1e-12)
+    xs = np.broadcast_to(win.grid.coords["x"], (2, 5, 501)).ravel()
+    assert win.weights @ xs == pytest.approx(2 * 40.0 * (700.0**2 - 200.0**2) / 2, rel=1e-12)
+    with pytest.raises(ValueError, match="control.window"):
+        restrict_window(grid, np.concatenate([w2, w2]), [2000.0, 3000.0])
+
+
+@pytest.mark.parametrize("kind", ["white", "prbs"])
+def test_excitation_signal(kind):
+    cfg = ExcitationConfig(kind=kind, amplitude=0.5, hold=3, seed=4)
+    u = excitation_signal(cfg, 30000, np.random.default_rng(cfg.seed))
+    np.testing.assert_array_equal(u, excitation_signal(cfg, 30000, np.random.default_rng(cfg.seed)))
+    assert u.std() == pytest.approx(0.5, rel=0.03)
+    assert np.all(u[0::3] == u[1::3]) and np.all(u[0::3] == u[2::3])
+    if kind == "prbs":
+        assert set(np.unique(u)) == {-0.5, 0.5}
+
+
+@pytest.mark.parametrize("key, value", [("weight", -1.0), ("objective", "lift"), ("method", "mpc"),
+                                        ("window", [700.0, 200.0]), ("t_start", -1.0)])
+def test_control_config_errors_name_the_key(key, value):
+    with pytest.raises(ValueError, match=f"control.{key}"):
+        dataclasses.replace(ControlConfig(method="lqr"), **{key: value}).validate()
+    with pytest.raises(ValueError, match="control.excitation.amplitude"):
+        ExcitationConfig(amplitude=0.0).validate()
+
+
+def test_experiment_control_composes_for_both_flows(compose_cfg):
+    from dynobs.config import make_plan
+    from dynobs.pipeline_control import check_control
+
+    for overrides, k, window in ((["experiment=control"], 50, [200.0, 700.0]),
+                                 (["experiment=control", "solver=ginzburg_landau"], 12, None),
+                                 (["experiment=control", "control=lqr_cp"], 50, [200.0, 700.0])):
+        cfg = OmegaConf.to_object(compose_cfg(overrides))
+        assert cfg.task == "control" and cfg.control.method == "lqr" and cfg.pod.k == k
+        assert cfg.control.window == window
+        check_control(cfg, make_plan(cfg))
+    cfg = OmegaConf.to_object(compose_cfg(["experiment=control", "control.window=[100,700]"]))
+    with pytest.raises(ValueError, match="control.window"):
+        check_control(cfg, make_plan(cfg))
+    cfg = OmegaConf.to_object(compose_cfg(["experiment=control", "control=none"]))
+    with pytest.raises(ValueError, match="control.method=lqr"):
+        check_control(cfg, make_plan(cfg))
