@@ -87,29 +87,32 @@ def get_actuator_response(cfg: RunConfig, cache_root: Path) -> InputResponse:
     return solver.actuator_response(cfg.solver, cache_dir=cache_root / "datasets", progress=cfg.progress)
 
 
-def get_control_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
-    """The learning run driven by w and the excitation u, and the (open-loop) testing run.
+def cached_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
+               u: np.ndarray | None = None) -> Dataset:
+    """A simulated run (noise seed ``seed``, actuator signal ``u`` if given), cached by content.
 
-    The testing run is the observer task's (same cache entry); the learning run's key adds
-    the excitation to the solver config, seed and length.
+    Without ``u`` the key is the observer task's (:func:`dynobs.pipeline.get_datasets`), so the
+    testing run is shared; with ``u`` the excitation config is added to the key.
     """
     solver = get_solver(cfg.solver.name)
+    key = solver_key(cfg, seed, n_time)
+    if u is not None:
+        key["excitation"] = dataclasses.asdict(cfg.control.excitation)
+
+    def make(path: Path) -> None:
+        kw = {} if u is None else {"u": u}
+        solver.simulate(cfg.solver, n_time=n_time, rng=np.random.default_rng(seed), path=path,
+                        progress=cfg.progress, **kw)
+
+    return cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}")
+
+
+def get_control_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
+    """The learning run driven by w and the excitation u (§6), and the open-loop testing run."""
     ex = cfg.control.excitation
     u = excitation_signal(ex, plan.n_learn, np.random.default_rng(ex.seed))
-    runs = (("learn-u", cfg.data.seed_learn, plan.n_learn, u), ("test", cfg.data.seed_test, plan.n_test, None))
-    out = []
-    for role, seed, n, uu in runs:
-        key = solver_key(cfg, seed, n)
-        if uu is not None:
-            key["excitation"] = dataclasses.asdict(ex)
-
-        def make(path: Path, seed=seed, n=n, uu=uu) -> None:
-            kw = {} if uu is None else {"u": uu}
-            solver.simulate(cfg.solver, n_time=n, rng=np.random.default_rng(seed), path=path,
-                            progress=cfg.progress, **kw)
-
-        out.append(cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}"))
-    return out[0], out[1]
+    learn = cached_run(cfg, "learn-u", cfg.data.seed_learn, plan.n_learn, cache_root, u)
+    return learn, cached_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root)
 
 
 # ---- POD on the control window (§6: Omega_snap = (200, 700) x (0, 40)) ----------------------------------

@@ -226,3 +226,136 @@ def test_experiment_control_composes_for_both_flows(compose_cfg):
     cfg = OmegaConf.to_object(compose_cfg(["experiment=control", "control=none"]))
     with pytest.raises(ValueError, match="control.method=lqr"):
         check_control(cfg, make_plan(cfg))
+
+
+# ---- the boundary layer: the actuator through the fast path ------------------------------------------
+
+
+@pytest.mark.filterwarnings("ignore:impulse response not decayed")  # tiny grid, short stored response
+def test_blasius_actuator_fast_path_equals_direct_stepping(tmp_path):
+    """Tiny grid, 200 time units: the learning-run path (w and u convolved with their impulse
+    responses) against Crank-Nicolson stepping with both forces, and the fast closed loop
+    against ``simulate_closed_loop``; no truncation (the run is as long as the stored response)."""
+    from dynobs.solver import blasius as bl
+
+    n_time = 40
+    cfg = bl.Config(grid="tiny", impulse_time=n_time * 5.0, impulse_cache=str(tmp_path / "ir"))
+    u = excitation_signal(ExcitationConfig(amplitude=0.5), n_time, np.random.default_rng(3))
+    for method in ("impulse", "direct"):
+        bl.simulate(dataclasses.replace(cfg, method=method), n_time=n_time, rng=np.random.default_rng(7),
+                    path=tmp_path / method, progress=False, u=u)
+    a, d = load_dataset(tmp_path / "impulse"), load_dataset(tmp_path / "direct")
+    np.testing.assert_array_equal(a.sensors["u"], u)
+    for x, y in ((a.s, d.s), (a.sensors["cp"], d.sensors["cp"])):
+        np.testing.assert_allclose(x, y, atol=1e-9 * np.abs(y).max())
+    np.testing.assert_allclose(a.snapshot_data, d.snapshot_data, atol=1e-6 * np.abs(d.snapshot_data).max())
+    # the closed loop on the open-loop run and the actuator's response, against direct stepping
+    bl.simulate(cfg, n_time=n_time, rng=np.random.default_rng(7), path=tmp_path / "open", progress=False)
+    test = load_dataset(tmp_path / "open")
+    ir = bl.actuator_response(cfg, progress=False)
+    ctrl = small_controller(gain=1.0)
+    ctrl = dataclasses.replace(ctrl, L=ctrl.L / np.abs(test.s).max())  # u of the order of the excitation
+    fast = close_loop(ctrl, test.s, ir.signals["s"], 5)
+    cp_fast = add_response(test.sensors["cp"], ir.signals["cp"], fast.u)
+    direct = bl.simulate_closed_loop(cfg, ObserverController(ctrl, 5), n_time=n_time,
+                                     rng=np.random.default_rng(7), progress=False)
+    assert np.abs(cp_fast - test.sensors["cp"]).max() > 0.01 * np.abs(test.sensors["cp"]).max()
+    for a_, b_ in ((fast.u, direct["u"]), (fast.s, direct["s"]), (cp_fast, direct["cp"])):
+        assert np.abs(a_ - b_).max() < 1e-9 * np.abs(b_).max()
+
+
+# ---- the task end to end on the Ginzburg–Landau flow -------------------------------------------------
+
+GL_FAST = ["solver.n_points=100"]  # the 196-state system: its Riccati equations in seconds
+
+
+@pytest.fixture(scope="module")
+def gl_control_runs(tmp_path_factory):
+    """experiment=control on GL, both objectives, through the app (artefacts, results table)."""
+    from tests.conftest import compose
+
+    from dynobs.run import execute
+
+    root = tmp_path_factory.mktemp("control")
+    out = {}
+    for objective in ("energy", "cp"):
+        overrides = ["experiment=control", "solver=ginzburg_landau", f"control=lqr_{objective}", *GL_FAST,
+                     f"data.cache_dir={root / 'cache'}", f"tracking.results_table={root / 'results'}"]
+        run_dir = root / objective
+        out[objective] = (execute(compose(overrides), run_dir, overrides), run_dir)
+    return root, out
+
+
+def test_identified_lqg_is_within_two_points_of_the_true_system_lqg(gl_control_runs):
+    """The observer identified from (s, u) data, with its LQR, against the LQG of the full
+    discretised GL (Kalman predictor + LQR of the full state): same sensor, actuator, weights."""
+    _, runs = gl_control_runs
+    for objective, key in (("energy", "energy_reduction"), ("cp", "cp_rms_reduction")):
+        m = runs[objective][0]
+        assert m["status"] == "ok"
+        print(objective, m[key], m[f"ref_{key}"])
+        assert m[f"ref_{key}"] > 80.0  # control works at all
+        assert abs(m[f"ref_{key}"] - m[key]) <= 2.0, (objective, m[key], m[f"ref_{key}"])
+        assert m["rho_closed_loop"] < 1.0 and m["ref_rho_closed_loop"] < 1.0
+        assert m["dare_residual"] < 1e-10
+        assert m["fit_energy_both"] > 90.0  # the model (6.1) predicts the flow driven by both inputs
+        assert 0.05 < m["excitation_energy_ratio"] < 20.0  # both inputs matter in the learning data
+
+
+def test_control_run_writes_figure_16_recording_report_and_a_row(gl_control_runs):
+    import pandas as pd
+
+    from dynobs.tracking.rerun import read_recording
+
+    root, runs = gl_control_runs
+    metrics, run_dir = runs["energy"]
+    for fig in ("fig16_control", "fig16_fields"):
+        assert (run_dir / f"{fig}.png").stat().st_size > 1000
+    rows = read_recording(run_dir / "run.rrd")
+    n = int(round(1100 / 0.5)) + 1
+    for e in ("control/energy/open", "control/energy/closed", "control/energy/reference", "control/u", "control/s",
+              "control/cp/open", "control/cp/closed"):
+        assert rows[e] == n, e
+    assert rows["control/fields/open"] == rows["control/fields/closed"] == 2
+    assert "mean window energy reduction" in (run_dir / "report.md").read_text()
+    table = pd.read_parquet(root / "results.parquet")
+    assert set(table["task"]) == {"control"} and set(table["solver"]) == {"ginzburg_landau"}
+    assert set(table["control.objective"]) == {"energy", "cp"}
+    got = table.set_index("control.objective").loc["energy", "energy_reduction"]
+    assert np.isclose(got, metrics["energy_reduction"])
+
+
+# ---- slow: the boundary layer (quick grid) ----------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_quick_grid_fast_closed_loop_equals_direct_stepping_over_2000_time_units(compose_cfg):
+    """experiment=control on the quick grid: the identified controller's closed loop on
+    impulse-response convolutions against ``simulate_closed_loop`` (Crank-Nicolson with the
+    controller in the loop) over 2,000 time units: same u, s, c_p to 1e-6 relative.
+
+    Uses the project's dataset cache (``outputs/cache``), so that the quick grid's impulse
+    responses and runs are computed once (~15 min the first time on 2 cores, then ~4 min).
+    """
+    from pathlib import Path
+
+    from dynobs.config import make_plan
+    from dynobs.pipeline_control import run_control_task
+    from dynobs.solver import blasius as bl
+
+    cache = Path(__file__).resolve().parents[1] / "outputs" / "cache"
+    cfg = OmegaConf.to_object(compose_cfg(["experiment=control", "solver.grid=quick", "progress=false",
+                                           f"data.cache_dir={cache}"]))
+    plan = make_plan(cfg)
+    res = run_control_task(cfg, plan)
+    assert res.metrics["rho_closed_loop"] < 1.0
+    ctrl = Controller(res.cmodel.A_s, res.cmodel.L, res.cmodel.B_u, res.lqr.K)
+    n = int(round(2000.0 / plan.dt)) + 1
+    direct = bl.simulate_closed_loop(cfg.solver, ObserverController(ctrl, res.n0), n_time=n,
+                                     rng=np.random.default_rng(cfg.data.seed_test), progress=False)
+    assert np.abs(direct["u"]).max() > 0.1 * np.abs(res.closed.u).max() > 0
+    for name, fast, ref in (("u", res.closed.u, direct["u"]), ("s", res.closed.s, direct["s"]),
+                            ("cp", res.closed.cp, direct["cp"])):
+        err = np.abs(fast[:n] - ref).max() / np.abs(ref).max()
+        print(f"{name}: max relative difference {err:.2e}")
+        assert err < 1e-6, (name, err)
