@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynobs.ident import StateSpace, spectral_radius
+from dynobs import ident
 from dynobs.observer import c_least_squares, observer_from_model, run_observer
 
 
@@ -34,9 +34,8 @@ class ControlModel:
 
     Attributes
     ----------
-    A_s : (k, k)
-    L : (k, 1)
-    B_u : (k, 1)
+    A_s, L, B_u : (k, k), (k, 1), (k, 1) ndarray
+        The observer (6.1) in POD coordinates.
     C : (1, k)
         C~ of s (Eq. 4.6).
     C_p : (1, k)
@@ -58,23 +57,23 @@ class ControlModel:
 
     @property
     def rho_A_s(self) -> float:
-        return spectral_radius(self.A_s)
+        return ident.spectral_radius(self.A_s)
 
     @property
     def rho_A_w(self) -> float:
-        return spectral_radius(self.A_w)
+        return ident.spectral_radius(self.A_w)
 
     def estimate(self, s: np.ndarray, u: np.ndarray, y0: np.ndarray | None = None) -> np.ndarray:
         """March (6.1) driven by s and u, (n_time,) each, from Y_e(0) = y0; returns (k, n_time)."""
         return run_observer(self.A_s, np.hstack([self.L, self.B_u]), np.vstack([s, u]), y0)  # Eq. (6.1)
 
 
-def control_model(model: StateSpace, s: np.ndarray, cp: np.ndarray, Y: np.ndarray) -> ControlModel:
+def control_model(model: ident.StateSpace, s: np.ndarray, cp: np.ndarray, Y: np.ndarray) -> ControlModel:
     """Write a model identified from (s, u) to Y as the observer (6.1) and the flow model (4.7).
 
     Parameters
     ----------
-    model : StateSpace
+    model : dynobs.ident.StateSpace
         Identified with inputs ``[s; u]`` (in that order) and outputs Y, order k = n_modes.
     s, cp : (m,) ndarray
         Input sensor and downstream sensor on the learning section.

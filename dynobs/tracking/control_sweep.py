@@ -79,11 +79,10 @@ class AggregateControlSweep(Callback):
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dynobs.tracking.control_sweep", description=__doc__.split("\n\n")[0])
-    ap.add_argument("sweep_dir", type=Path)
-    args = ap.parse_args(argv)
+    ap.add_argument("sweep_dir", type=Path, help="the multirun directory of +sweep=control_weight")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
-        summary = aggregate_control_sweep(args.sweep_dir)
+        summary = aggregate_control_sweep(ap.parse_args(argv).sweep_dir)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
