@@ -157,6 +157,9 @@ def make_plan(cfg: RunConfig) -> Plan:
     solver.validate(cfg.solver)
     for stage in (cfg.data, cfg.pod, cfg.ident, cfg.control):
         stage.validate()
+    if cfg.control.method != "none" and cfg.task != "control":
+        raise ValueError(f"control.method={cfg.control.method!r} needs task=control (python -m dynobs.run "
+                         f"experiment=control); task={cfg.task!r} runs without control (control=none)")
     dt = float(cfg.solver.dt)
     n_learn = _n_samples(cfg.data.learn_duration, dt)
     n_test = _n_samples(cfg.data.test_duration, dt)

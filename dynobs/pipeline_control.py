@@ -331,7 +331,7 @@ def run_control_task(cfg: RunConfig, plan: Plan | None = None) -> ControlResult:
         with timer("reference"):
             log.info("LQG of the true system (reference)")
             sysd = solver.true_system(cfg.solver)
-            reference = reference_loop(cfg, sysd, test, ir, win, n0, plan.window)
+            reference = reference_loop(cfg, sysd, test, ir, win, n0, plan.window, cache_root)
         m.update({f"ref_{k}": v for k, v in reference.metrics.items()})
         for k in ("energy_reduction", "cp_rms_reduction"):
             m[f"gap_{k}"] = m[f"ref_{k}"] - m[k]
@@ -383,12 +383,28 @@ def validate_control_model(cfg: RunConfig, plan: Plan, cm: ControlModel, test: D
     return out
 
 
-def reference_loop(cfg: RunConfig, sysd, test: Dataset, ir: InputResponse, win: Window, n0: int,
-                   window: tuple[int, int]) -> LoopResult:
-    """The closed loop of the true system's LQG (:mod:`dynobs.control.reference`) on the testing run."""
+def reference_controller(cfg: RunConfig, sysd, win: Window, cache_root: Path) -> cl.Controller:
+    """The true system's LQG (:mod:`dynobs.control.reference`), cached by (flow, objective, l, window):
+    its Riccati equations are the costly part and do not depend on the learning section."""
     c = cfg.control
+    key = {"solver": dataclasses.asdict(cfg.solver), "objective": c.objective, "weight": float(c.weight),
+           "window": None if c.window is None else list(c.window)}
+    f = cache_root / "control" / f"lqg-{config_hash(key)}.npz"
+    if f.exists():
+        with np.load(f) as z:
+            L, K = z["L"], z["K"]
+        return cl.Controller(sysd.A - L @ sysd.C_s, L, sysd.B_u, K)
     Q = reference_weight(sysd, c.objective, win.mask, win.weights)
     rc, _ = lqg_reference(sysd, Q, c.weight)
+    f.parent.mkdir(parents=True, exist_ok=True)
+    save_npz_atomic(f, L=rc.L, K=rc.K)
+    return rc
+
+
+def reference_loop(cfg: RunConfig, sysd, test: Dataset, ir: InputResponse, win: Window, n0: int,
+                   window: tuple[int, int], cache_root: Path) -> LoopResult:
+    """The closed loop of the true system's LQG on the testing run."""
+    rc = reference_controller(cfg, sysd, win, cache_root)
     loop, cp, E_open, E = _run_loop(rc, test, ir, win, n0)
     met = reductions(E_open, E, np.asarray(test.sensors["cp"], dtype=float), cp, loop.u, window)
     met["rho_closed_loop"] = exact_loop_spectral_radius(sysd, rc)

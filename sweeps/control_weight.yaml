@@ -4,9 +4,8 @@
 # 10 models per point from the learning sections t_init = t0 + i dt_section, i = 0..9, of one long
 # learning run with excitation (simulated once, cached), mean ± std. experiment=control's set-up.
 # Run (2 parallel jobs, local):
-#   python -m dynobs.run -m +sweep=control_weight                                       # paper grid
-#   python -m dynobs.run -m +sweep=control_weight solver=ginzburg_landau \
-#       control.weight=1,2,5,10,20,50,100                                               # GL, ~15 min
+#   python -m dynobs.run -m +sweep=control_weight                          # paper grid
+#   python -m dynobs.run -m +sweep=control_weight solver=ginzburg_landau   # GL, ~20 min
 # It aggregates itself at the end: summary.csv, results.parquet/csv (dynobs.sweep) and
 # control_summary.csv, fig_control_tradeoff.png (dynobs.tracking.control_sweep); by hand:
 #   python -m dynobs.tracking.control_sweep outputs/multirun/<date>/<time>_control_weight

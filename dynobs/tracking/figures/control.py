@@ -34,7 +34,7 @@ def fig16_control(t: np.ndarray, E_open: np.ndarray, E_closed: np.ndarray, u: np
         ax.semilogy(t, np.clip(E_reference, lo, None), **REFERENCE)
     ax.set_ylim(lo, hi)
     ax.set_ylabel("E(t)")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9, ncol=3)
     ax.set_title(f"objective: {'energy in the window (Q = I)' if objective == 'energy' else 'c_p (Q = C_p* C_p)'}")
     axes[1].plot(t, u, "k", lw=0.6)
     axes[1].set_ylabel("u(t)")
