@@ -26,7 +26,7 @@ from .tracking.config import TrackingConfig
 from .validation import ValidationConfig
 
 #: the tasks ``python -m dynobs.run task=...`` can run (see :data:`dynobs.run.TASKS`)
-TASK_NAMES = ("observer", "stability", "verify_solver")
+TASK_NAMES = ("observer", "stability", "verify_solver", "control")
 
 
 @dataclass
@@ -43,7 +43,7 @@ class RunConfig:
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
-    task: str = "observer"  #: which task runs: observer | stability | verify_solver
+    task: str = "observer"  #: which task runs: observer | stability | verify_solver | control
     progress: bool = True  #: progress bars on long work
 
 
@@ -157,6 +157,9 @@ def make_plan(cfg: RunConfig) -> Plan:
     solver.validate(cfg.solver)
     for stage in (cfg.data, cfg.pod, cfg.ident, cfg.control):
         stage.validate()
+    if cfg.control.method != "none" and cfg.task != "control":
+        raise ValueError(f"control.method={cfg.control.method!r} needs task=control (python -m dynobs.run "
+                         f"experiment=control); task={cfg.task!r} runs without control (control=none)")
     dt = float(cfg.solver.dt)
     n_learn = _n_samples(cfg.data.learn_duration, dt)
     n_test = _n_samples(cfg.data.test_duration, dt)

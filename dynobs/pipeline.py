@@ -22,6 +22,7 @@ import shutil
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -171,7 +172,15 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
         return compute().truncate(p.k)
     key = {"learn": learn.content_id, "test": test.content_id, "n_snap_pod": p.n_snap_pod, "dt": p.dt,
            "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT}
-    path = cache_root / "pod" / f"pod-{config_hash(key)}"
+    return cached_pod(cache_root / "pod" / f"pod-{config_hash(key)}", key, compute, learn.weights, p.k)
+
+
+def cached_pod(path: Path, key: dict, compute: Callable[[], PODResult], weights: np.ndarray, k: int) -> PODResult:
+    """A POD cache entry at ``path`` (:func:`dynobs.data.cached_entry`): built by ``compute`` if
+    absent, damaged or holding fewer than ``k`` modes, checked on every load; truncated to ``k``.
+
+    ``key`` (the content ids of the datasets and the POD settings) is stored beside the basis.
+    """
 
     def build(path: Path) -> None:
         partial = path.with_name(path.name + ".partial")
@@ -185,7 +194,7 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
 
     def enough_modes(rec) -> str | None:
         n = rec.info.get("n_modes", 0)
-        return None if n >= p.k else f"holds {n} modes, pod.k={p.k} asks for more"
+        return None if n >= k else f"holds {n} modes, pod.k={k} asks for more"
 
     def read() -> PODResult:
         rec = cached_entry(path, build, kind="pod", what="POD basis", accept=enough_modes)
@@ -193,13 +202,13 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
             raise ValueError(f"the POD basis {path} holds NaN or Inf: the learning data are degenerate; "
                              "check pod.n_snap_pod, pod.t_start and the solver.* config")
         with np.load(path / "pod.npz") as z:
-            return PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], learn.weights), z["Y_learn"], z["Y_test"])
+            return PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], weights), z["Y_learn"], z["Y_test"])
 
     try:
         res = read()
     except FileNotFoundError:  # swapped by a job that needed more modes, between the check and the read
         res = read()
-    return res.truncate(p.k)
+    return res.truncate(k)
 
 
 # ---- the observer task (§4) -------------------------------------------------------------------------

@@ -171,7 +171,7 @@ def test_every_numeric_key_rejects_nan_and_inf_naming_it(compose_cfg, solver, ke
     ("ginzburg_landau", "solver.n_points", 8), ("ginzburg_landau", "solver.n_points", 5000),
     ("ginzburg_landau", "solver.sigma_w", 0.0), ("ginzburg_landau", "solver.sigma_sensor", -1.0),
     ("ginzburg_landau", "solver.mu2", 0.0), ("ginzburg_landau", "solver.mu0", 0.5),
-    ("ginzburg_landau", "solver.W", 0.0), ("ginzburg_landau", "solver.sensor_noise", -1.0),
+    ("ginzburg_landau", "solver.W", -1.0), ("ginzburg_landau", "solver.sensor_noise", -1.0),
     ("ginzburg_landau", "solver.half_length", 0.0), ("ginzburg_landau", "solver.x_s", 100.0),
     ("ginzburg_landau", "solver.window", [5.0, -5.0]),
     ("blasius", "solver.dt", 0.0), ("blasius", "solver.re", 0.0), ("blasius", "solver.dx", 0.0),

@@ -97,29 +97,35 @@ def _field_2d(grid, vec: np.ndarray, stride_x: int) -> tuple[np.ndarray, np.ndar
     return P.resample_rows(f, y, y_new)[:, ::stride_x], x[::stride_x]
 
 
-def _fields(rec: RunRecording, cfg: RunConfig, res: ObserverResult) -> list[rrb.View]:
-    """Figure 9: per instant, simulation and observer on one colour scale (or one axis)."""
-    grid = res.learn.grid
-    label = _component_label(res)
-    trues = [grid.to_fields(f[1])[0] for f in res.fields]
+def paired_fields(rec: RunRecording, cfg: RunConfig, grid, fields, label: str,
+                  titles: tuple[str, str] = ("simulation", "observer, from s by (4.3), (4.2b)"),
+                  root: str = "fields", names: tuple[str, str] = ("true", "estimated")) -> list[rrb.View]:
+    """Per instant of ``fields`` [(t, upper, lower), ...], two fields on one colour scale (or one axis).
+
+    The colour scale is ±max|upper| over all instants, shown by one colour bar; 2-D fields
+    are shown for y <= Y_MAX, stretched; 1-D fields are curves against x on one axis
+    (upper black, lower red), logged as ``<root>/<names[0]>`` and ``<root>/<names[1]>``.
+    Returns one view per instant, named by it.
+    """
+    trues = [grid.to_fields(f[1])[0] for f in fields]
     vmax = max(float(np.nanmax(np.abs(f))) for f in trues) or 1.0
     views = []
     if len(grid.shape) == 1:
         x = grid.coords["x"]
         frame = P.Frame((float(x[0]), float(x[-1])), (-1.15 * vmax, 1.15 * vmax), width=100, height=40)
-        P.draw_axes(rec, "fields/axes", frame, x_label="x", y_label=label)
-        P.draw_text(rec, "fields/axes/legend/true", frame, float(x[-1]) - 0.22 * (x[-1] - x[0]), 1.05 * vmax,
-                    "— simulation", colour=TRUE_STYLE[1])
-        P.draw_text(rec, "fields/axes/legend/estimated", frame, float(x[-1]) - 0.22 * (x[-1] - x[0]),
-                    0.8 * vmax, "— observer", colour=EST_STYLE[1])
-        for tt, true, est in res.fields:
-            P.draw_curve(rec, "fields/true", frame, x, grid.to_fields(true)[0], colour=TRUE_STYLE[1], t=tt)
-            P.draw_curve(rec, "fields/estimated", frame, x, grid.to_fields(est)[0], colour=EST_STYLE[1],
+        P.draw_axes(rec, f"{root}/axes", frame, x_label="x", y_label=label)
+        for j, (title, colour) in enumerate(((titles[0], TRUE_STYLE[1]), (titles[1].split(",")[0], EST_STYLE[1]))):
+            P.draw_text(rec, f"{root}/axes/legend/{j}", frame, float(x[-1]) - 0.22 * (x[-1] - x[0]),
+                        (1.05 - 0.25 * j) * vmax, f"— {title}", colour=colour)
+        for tt, true, est in fields:
+            P.draw_curve(rec, f"{root}/{names[0]}", frame, x, grid.to_fields(true)[0], colour=TRUE_STYLE[1], t=tt)
+            P.draw_curve(rec, f"{root}/{names[1]}", frame, x, grid.to_fields(est)[0], colour=EST_STYLE[1],
                          t=tt, width=1.0)
         bounds = frame.bounds()
-        for tt, _, _ in res.fields:
-            views.append(rrb.Spatial2DView(origin="/fields", name=f"{label}(x) at t = {tt:g}: simulation, observer",
-                                           visual_bounds=bounds, time_ranges=pinned(rec.timeline, rec.index(tt)[0])))
+        for tt, _, _ in fields:
+            views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label}(x) at t = {tt:g}: {titles[0]}, "
+                                           f"{titles[1].split(',')[0]}", visual_bounds=bounds,
+                                           time_ranges=pinned(rec.timeline, rec.index(tt)[0])))
         return views
     sx = max(1, int(cfg.tracking.field_stride[1]))
     x = grid.coords["x"]
@@ -128,22 +134,27 @@ def _fields(rec: RunRecording, cfg: RunConfig, res: ObserverResult) -> list[rrb.
     bottom = top.below(7)
     bar = P.Frame((-vmax, vmax), (0.0, 1.0), left=30, top=bottom.top + bottom.height + 13, width=40, height=2.5)
     y_ticks = np.array([0.0, y_top / 2, y_top])
-    P.draw_axes(rec, "fields/axes/simulation", top, y_label="y", title="simulation", zero_line=False,
+    P.draw_axes(rec, f"{root}/axes/upper", top, y_label="y", title=titles[0], zero_line=False,
                 x_tick_labels=False, y_ticks=y_ticks, grid=False)
-    P.draw_axes(rec, "fields/axes/observer", bottom, x_label="x", title="observer, from s by (4.3), (4.2b)",
+    P.draw_axes(rec, f"{root}/axes/lower", bottom, x_label="x", title=titles[1],
                 zero_line=False, y_ticks=y_ticks, grid=False)
-    P.draw_colour_bar(rec, "fields/colour_bar", bar, (-vmax, vmax), label=label)
-    for tt, true, est in res.fields:
+    P.draw_colour_bar(rec, f"{root}/colour_bar", bar, (-vmax, vmax), label=label)
+    for tt, true, est in fields:
         f_true, _ = _field_2d(grid, true, sx)
         f_est, _ = _field_2d(grid, est, sx)
-        P.draw_image(rec, "fields/true", top, f_true, limits=(-vmax, vmax), t=tt)
-        P.draw_image(rec, "fields/estimated", bottom, f_est, limits=(-vmax, vmax), t=tt)
+        P.draw_image(rec, f"{root}/{names[0]}", top, f_true, limits=(-vmax, vmax), t=tt)
+        P.draw_image(rec, f"{root}/{names[1]}", bottom, f_est, limits=(-vmax, vmax), t=tt)
     bounds = P.union_bounds(top, bottom, bar, bottom=6)
-    for tt, _, _ in res.fields:
-        views.append(rrb.Spatial2DView(origin="/fields", name=f"{label} at t = {tt:g}, y stretched; one colour "
+    for tt, _, _ in fields:
+        views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label} at t = {tt:g}, y stretched; one colour "
                                        f"scale ±{vmax:.3g}", visual_bounds=bounds,
                                        time_ranges=pinned(rec.timeline, rec.index(tt)[0])))
     return views
+
+
+def _fields(rec: RunRecording, cfg: RunConfig, res: ObserverResult) -> list[rrb.View]:
+    """Figure 9: per instant, simulation and observer on one colour scale (or one axis)."""
+    return paired_fields(rec, cfg, res.learn.grid, res.fields, _component_label(res))
 
 
 def _pod(rec: RunRecording, cfg: RunConfig, res: ObserverResult) -> list[rrb.View]:
