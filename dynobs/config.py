@@ -16,8 +16,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from .compare.config import CompareConfig
 from .control import ControlConfig
 from .data.config import DataConfig
+from .galerkin.rom import GalerkinConfig
 from .ident import IdentConfig
 from .pod import PODConfig
 from .solver.base import REGISTRY, get_solver
@@ -26,7 +28,9 @@ from .tracking.config import TrackingConfig
 from .validation import ValidationConfig
 
 #: the tasks ``python -m dynobs.run task=...`` can run (see :data:`dynobs.run.TASKS`)
-TASK_NAMES = ("observer", "stability", "verify_solver")
+TASK_NAMES = ("observer", "stability", "verify_solver", "compare")
+#: the tasks that run on the observer's data and need a :class:`Plan`
+PLANNED_TASKS = ("observer", "compare")
 
 
 @dataclass
@@ -42,8 +46,10 @@ class RunConfig:
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     stability: StabilityConfig = field(default_factory=StabilityConfig)
     verify: VerifyConfig = field(default_factory=VerifyConfig)
+    galerkin: GalerkinConfig = field(default_factory=GalerkinConfig)
+    compare: CompareConfig = field(default_factory=CompareConfig)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
-    task: str = "observer"  #: which task runs: observer | stability | verify_solver
+    task: str = "observer"  #: which task runs: observer | stability | verify_solver | compare
     progress: bool = True  #: progress bars on long work
 
 

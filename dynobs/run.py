@@ -49,12 +49,14 @@ class Task:
 
 def _tasks() -> dict[str, Task]:
     from . import pipeline as P
+    from .compare.task import run_compare_task
     from .tracking import artefacts as A
 
     return {
         "observer": Task(P.run_observer_task, A.write_observer_artefacts, plans=True),
         "stability": Task(P.run_stability_task, A.write_stability_artefacts),
         "verify_solver": Task(P.run_verify_task, A.write_verify_artefacts),
+        "compare": Task(run_compare_task, A.write_compare_artefacts, plans=True),
     }
 
 
@@ -85,14 +87,18 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
     """
     from omegaconf import OmegaConf
 
-    from .config import check_known_keys, make_plan, validate_task
+    from .config import PLANNED_TASKS, check_known_keys, make_plan, validate_task
 
     try:
         tree = OmegaConf.to_container(dcfg, resolve=True)
         check_known_keys(tree)
         cfg = OmegaConf.to_object(dcfg)
         validate_task(cfg)
-        plan = make_plan(cfg) if cfg.task == "observer" else None
+        plan = make_plan(cfg) if cfg.task in PLANNED_TASKS else None
+        if cfg.task == "compare":
+            from .compare.config import check_compare
+
+            check_compare(cfg, plan)
     except ConfigError:
         raise
     except (ValueError, TypeError, KeyError) as exc:

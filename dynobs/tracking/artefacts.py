@@ -107,3 +107,124 @@ def report_numbers_of_sweep(summary: pd.DataFrame, keys: list[str], source: str)
 
 __all__ = ["write_observer_artefacts", "write_stability_artefacts", "write_verify_artefacts",
            "write_sweep_artefacts", "report_numbers_of_sweep"]
+
+
+# ---- the comparison of §5 (Figures 13-15) -------------------------------------------------------------
+
+#: columns of the comparison table shown in report.md
+COMPARE_REPORT_COLUMNS = ("estimator", "kind", "sensors", "q", "fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp",
+                          "t_trans", "n_parameters", "seconds_fit")
+
+
+def _compare_figures(cfg, res, run_dir: Path) -> None:
+    from dynobs.validation import energy
+
+    from .figures import compare as fc
+
+    v0 = next(iter(res.validations.values()))
+    n0 = v0.n0
+    t = v0.t[n0:]
+    Y = res.pod.Y_test
+    k = Y.shape[0]
+    truth = {"E": energy(Y)[n0:], "y1": Y[0, n0:], "y10": Y[9, n0:] if k >= 10 else None,
+             "y20": Y[19, n0:] if k >= 20 else None}
+
+    def series(names):
+        out = {}
+        for n in names:
+            v = res.validations[n]
+            out[n] = (res.configs[n].kind, {"E": v.E_est[n0:], "y1": v.Y_est[0, n0:],
+                                            "y10": v.Y_est[9, n0:] if k >= 10 else None,
+                                            "y20": v.Y_est[19, n0:] if k >= 20 else None})
+        return out
+
+    window = cfg.validation.window
+    f13 = res.figure_estimators(13)
+    if len(f13) > 1:
+        F.save(fc.fig13_galerkin(t, truth, series(f13), window), run_dir / "fig13_galerkin.png")
+        resp = {n: (res.configs[n].kind, res.estimates[n].impulse) for n in f13 if res.estimates[n].impulse is not None}
+        F.save(fc.fig13_impulse(res.plan.dt, resp), run_dir / "fig13_impulse_responses.png")
+    f14 = res.figure_estimators(14)
+    if len(f14) > 1:
+        F.save(fc.fig14_lse(t, truth, series(f14), window), run_dir / "fig14_lse.png")
+    titles = {n: f"{n}: {' '.join(res.estimates[n].sensors)}" if len(res.estimates[n].sensors) <= 3
+              else f"{n}: {len(res.estimates[n].sensors)} sensors" for n in res.estimates}
+    titles["simulation"] = "simulation"
+    for tt, fields in res.fields:
+        f15 = ["simulation"] + res.figure_estimators(15)
+        F.save(fc.fig15_fields(res.learn.grid, tt, {n: fields[n] for n in f15}, titles),
+               run_dir / f"fig15_fields_t{tt:g}.png")
+        rest = ["simulation"] + [n for n in fields if n not in f15]
+        if len(rest) > 1:
+            F.save(fc.fig15_fields(res.learn.grid, tt, {n: fields[n] for n in rest}, titles),
+                   run_dir / f"fig15_fields_other_t{tt:g}.png")
+    if res.galerkin_study:
+        F.save(fc.fig_galerkin_study(res.galerkin_study), run_dir / "fig_galerkin_study.png")
+    if res.q_study:
+        lines = {n: res.metrics.get(f"fit_energy_{n}", float("nan"))
+                 for n in (res.pick("observer", "s"), res.pick("galerkin_kalman"), res.pick("true_kalman"))
+                 if n is not None}
+        F.save(fc.fig_q_study(res.q_study, lines), run_dir / "fig_q_study.png")
+
+
+def _markdown(rows: list, columns) -> list[str]:
+    return recordings.records_markdown(rows, columns).splitlines()
+
+
+def write_compare_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
+    """§5: ``comparison.csv``/``.parquet`` (one row per estimator), the studies and the claims as tables,
+    Figures 13-15 and the studies' figures, ``run.rrd`` and ``report.md`` with the §5 rows."""
+    import pandas as pd
+
+    from .tables import write_table
+
+    for name, rows in (("comparison", res.table), ("galerkin_study", res.galerkin_study), ("q_study", res.q_study),
+                       ("claims", res.claims)):
+        if rows:
+            write_table(pd.DataFrame(rows), run_dir / name)
+    if cfg.tracking.figures:
+        _compare_figures(cfg, res, run_dir)
+    if cfg.tracking.rerun:
+        recordings.compare_recording(cfg, res, run_dir / "run.rrd", recording_id=run_dir.name)
+    m = res.metrics
+    obs_name = res.pick("observer", "s")
+    numbers = {}
+    if obs_name is not None:
+        numbers = observer_numbers({"pod_energy_10": m.get("pod_energy_10"), "fit_energy": m[f"fit_energy_{obs_name}"],
+                                    "t_trans": m[f"t_trans_{obs_name}"]}, f"estimator {obs_name} of this run")
+    err = [c for c in res.table[0] if c.startswith("field_error_")] if res.table else []
+    notes = ["## §5: the identified observer against its rivals (this run)", "",
+             "Every estimator on the same testing run and the same POD basis (the observer's, k = "
+             f"{res.pod.Y_test.shape[0]}); FITs by Eq. (4.9) over the validation window; field error = "
+             "||V - V_e|| / ||V|| on the snapshot window (projection floor "
+             + ", ".join(f"{m.get('field_error_projection_' + c[12:], float('nan')):.3g} at t = {c[12:]}" for c in err)
+             + ").", ""]
+    notes += _markdown(res.table, COMPARE_REPORT_COLUMNS + tuple(err) + ("rho_A_s", "rho_A_w"))
+    notes += ["", "What each needs: " + "; ".join(f"{r['estimator']}: {r['requires']}" for r in res.table), ""]
+    if res.claims:
+        notes += ["### The statements of §5, checked (criteria in dynobs.compare.claims)", ""]
+        notes += _markdown(res.claims, ("claim", "where", "criterion", "ours", "verdict"))
+    if res.galerkin_study:
+        notes += ["", "### Galerkin model against k and the impulse-response sampling (§3.3)", ""]
+        notes += _markdown(res.galerkin_study, ("study", "k", "impulse_dt", "impulse_length", "n_snapshots",
+                                                "growth_rate", "rho_A_w", "stable", "fit_energy", "fit_y1", "fit_y10",
+                                                "error"))
+    if res.q_study:
+        notes += ["", "### Time-delay LSE against q", ""]
+        notes += _markdown(res.q_study, ("layout", "q", "first_lag", "n_parameters", "fit_energy", "fit_y1",
+                                         "fit_y10", "t_trans", "seconds", "error"))
+    write_report(run_dir / "report.md", numbers, title=run_dir.name, solver_name=cfg.solver.name,
+                 figures=sorted(run_dir.glob("fig*.png")), notes=notes)
+
+
+def write_lse_sweep_artefacts(sweep_dir: Path, summary: pd.DataFrame) -> None:
+    """The LSE sweep's figure: mean FIT_E against q, one line per layout (``fig_lse_sweep.png``)."""
+    from .figures.compare import fig_lse_sweep
+
+    lay = next((c for c in summary.columns if c.endswith(".layout")), None)
+    q = next((c for c in summary.columns if c.endswith(".q")), None)
+    if lay is not None and q is not None and "fit_energy_mean" in summary:
+        F.save(fig_lse_sweep(summary, lay, q), sweep_dir / "fig_lse_sweep.png")
+
+
+__all__ += ["write_compare_artefacts", "write_lse_sweep_artefacts"]

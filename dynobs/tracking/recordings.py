@@ -121,3 +121,93 @@ def sweep_recording(path: Path, summary: pd.DataFrame, keys: list[str], *, recor
         rec.log_text("summary", "```\n" + summary.to_string(index=False) + "\n```")
         rec.send_blueprint(default_blueprint({}, [], bars, text_entities=["summary"]))
     return path
+
+
+# ---- the comparison of §5 (Figures 13-15) -------------------------------------------------------------
+
+_COMPARE_COLORS = ((220, 40, 40), (40, 90, 220), (30, 150, 60), (150, 60, 180), (230, 140, 20), (0, 160, 170),
+                   (120, 120, 120), (180, 120, 60), (220, 80, 160), (90, 90, 20))
+
+
+def records_markdown(rows: list, columns=None) -> str:
+    """A list of dicts as a markdown table (floats with 4 significant digits), ``columns`` (those present) or all."""
+    if not rows:
+        return "(empty)"
+    present = list(dict.fromkeys(k for r in rows for k in r))
+    cols = present if columns is None else [c for c in columns if c in present]
+
+    def cell(v) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v))
+
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(cell(r.get(c)) for c in cols) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _stack_fields(fields: list[np.ndarray], gap: int = 2) -> np.ndarray:
+    """Fields (2-D, or 1-D drawn as bands) stacked top to bottom with NaN rows between: one image, one colour scale."""
+    bands = [f if f.ndim == 2 else np.broadcast_to(f, (max(1, f.size // 16), f.size)) for f in fields]
+    sep = np.full((gap, bands[0].shape[1]), np.nan)
+    out = []
+    for b in bands[::-1]:  # log_image draws row 0 at the bottom: the first field ends on top
+        out += [b, sep]
+    return np.vstack(out[:-1])
+
+
+def compare_recording(cfg: RunConfig, res, path: Path, *, recording_id: str) -> Path:
+    """§5: E, y_1, y_10, y_20 of every estimator against the simulation; the fields of Figure 15 side by side
+    with one colour scale (``compare/fields/figure15``, top to bottom in the order of the figure) and each
+    field alone; FIT_E per estimator and the studies as bar charts; the comparison table and the claims as text."""
+    from dynobs.validation import energy
+
+    st = max(1, cfg.tracking.series_stride)
+    n0 = res.plan.val_i0
+    t = res.test.t[n0::st]
+    Y = res.pod.Y_test
+    k = Y.shape[0]
+    rows_of = {"y1": 0, "y10": 9, "y20": 19}
+    quantities = ["energy"] + [q for q, i in rows_of.items() if i < k]
+    groups: dict[str, list[str]] = {}
+    bars, images = [], []
+    with RunRecording(path, recording_id=recording_id) as rec:
+        rec.log_series("signals/s", res.test.t[::st], res.test.s[::st])
+        for q in quantities:
+            truth = energy(Y) if q == "energy" else Y[rows_of[q]]
+            ent = f"compare/{q}/simulation"
+            rec.log_series(ent, t, truth[n0::st])
+            rec.log_series_style(ent, name=TRUE_STYLE[0], color=TRUE_STYLE[1])
+            groups[f"{q}"] = [ent]
+            for j, (name, v) in enumerate(res.validations.items()):
+                est = v.E_est if q == "energy" else v.Y_est[rows_of[q]]
+                ent = f"compare/{q}/{name}"
+                rec.log_series(ent, t, est[n0::st])
+                rec.log_series_style(ent, name=name, color=_COMPARE_COLORS[j % len(_COMPARE_COLORS)])
+                groups[q].append(ent)
+        fit = np.array([r["fit_energy"] for r in res.table], float)
+        rec.log_bar_chart("compare/fit_energy", np.nan_to_num(np.clip(fit, -100.0, 100.0), nan=-100.0))
+        bars.append("compare/fit_energy")
+        for layout in dict.fromkeys(r["layout"] for r in res.q_study):
+            pts = [r for r in res.q_study if r["layout"] == layout and "fit_energy" in r]
+            if pts:
+                rec.log_bar_chart(f"compare/q_study/{layout}", np.clip([r["fit_energy"] for r in pts], -100.0, 100.0))
+                bars.append(f"compare/q_study/{layout}")
+        kpts = [r for r in res.galerkin_study if r["study"] == "k" and "rho_A_w" in r]
+        if kpts:
+            rec.log_bar_chart("compare/galerkin/rho_A_w", np.array([r["rho_A_w"] for r in kpts]))
+            bars.append("compare/galerkin/rho_A_w")
+        if cfg.tracking.fields and res.fields:
+            grid = res.learn.grid
+            fig15 = ["simulation"] + res.figure_estimators(15)
+            for tt, fields in res.fields:
+                rec.log_image("compare/fields/figure15", _stack_fields([_sub(cfg, grid, fields[n]) for n in fig15]),
+                              t=tt)
+                for name, f in fields.items():
+                    rec.log_image(f"compare/fields/{name}", _sub(cfg, grid, f), t=tt)
+            images = ["compare/fields/figure15"] + [f"compare/fields/{n}" for n in res.fields[0][1]]
+        text = {"compare/table": records_markdown(res.table), "compare/claims": records_markdown(res.claims),
+                "compare/galerkin_study": records_markdown(res.galerkin_study),
+                "compare/q_study": records_markdown(res.q_study), "metrics": _metrics_table(res.metrics)}
+        for ent, md in text.items():
+            rec.log_text(ent, md)
+        rec.send_blueprint(default_blueprint(groups, images, bars, text_entities=list(text), image_columns=1))
+    return path

@@ -38,6 +38,8 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
     ),
     "stability": ("stability.n_cheb", "stability.n_stations"),
     "verify_solver": ("verify.grid",),
+    "compare": ("solver.grid", "pod.k", "ident.n_snap", "ident.section", "galerkin.k", "data.seed_learn",
+                "data.seed_test"),
 }
 SECTION_KEY = "ident.section"
 METRICS = ("fit_energy", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
@@ -61,7 +63,7 @@ def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def run_row(cfg_dict: dict[str, Any], overrides: Iterable[str], task: str) -> dict[str, Any]:
     """The identifying keys of a run: task, experiment, solver, the task's core keys and every override."""
     flat = flatten(cfg_dict)
-    solver = flat.get("solver.name") if task == "observer" else "blasius"
+    solver = flat.get("solver.name") if task in ("observer", "compare") else "blasius"
     keys = [k for k in CORE_KEYS.get(task, ()) if k in flat and flat[k] is not None]
     for o in overrides:
         k = o.split("=", 1)[0].lstrip("+~")

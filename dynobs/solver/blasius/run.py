@@ -440,3 +440,85 @@ def simulate_closed_loop(cfg: Config, controller: Controller, *, n_time: int,
             shutil.rmtree(writer.partial, ignore_errors=True)
         raise
     return out
+
+
+# ---------------------------------------------------------------------------
+# impulse response of the full state (the Galerkin model of section 3.1 of [1])
+# ---------------------------------------------------------------------------
+
+def impulse_response_state(system: BlasiusSystem, *, cache_dir: Path | None = None,
+                           impulse_time: float | None = None, progress: bool = True,
+                           stepper: CrankNicolson | None = None) -> NDArray:
+    """The whole state psi(k dt), k = 0..K, after a unit w held on [0, dt).
+
+    Unlike :func:`impulse_response` (snapshot window and sensors only) this keeps the
+    streamfunction on the full computational domain, which the POD of the
+    controllability Gramian and the Galerkin projection of section 3.1 of [1] need.
+
+    Parameters
+    ----------
+    system : BlasiusSystem
+    cache_dir : Path, optional
+        If given, the response is stored in (and reused from) a subdirectory named by
+        :func:`system_key` and the length; the computation resumes after a kill.
+    impulse_time : float, optional
+        Length K dt of the response; default the grid preset's ``impulse_time``.
+    progress : bool
+    stepper : CrankNicolson, optional
+
+    Returns
+    -------
+    (K+1, n) ndarray
+        Row k is psi(k dt) (row 0 is zero); a read-only memmap when cached.
+    """
+    cfg, gp = system.cfg, system.grid
+    length = gp.impulse_time if impulse_time is None else float(impulse_time)
+    K = int(round(length / cfg.dt))
+    if K < 1:
+        raise ValueError(f"impulse_time={length:g} must be at least one sampling interval solver.dt={cfg.dt:g}")
+    cn = stepper
+    if cache_dir is None:
+        states = np.zeros((K + 1, system.n))
+        _march_state(system, cn, states, 0, progress, None)
+        return states
+    key = {**system_key(cfg), "impulse_time": length, "what": "full state"}
+    final = Path(cache_dir) / f"blasius-impulse-state-{config_hash(key)}"
+    final.parent.mkdir(parents=True, exist_ok=True)
+    part = final.with_name(final.name + ".partial")
+    with FileLock(str(final) + ".lock"):
+        if not (final / "done.json").exists():
+            part.mkdir(exist_ok=True)
+            f, ck = part / "states.npy", part / "checkpoint.json"
+            if ck.exists() and f.exists():
+                states = np.load(f, mmap_mode="r+")
+                k0 = int(json.loads(ck.read_text())["k"])
+                log.info("resuming the full-state impulse response at lag %d/%d", k0, K)
+            else:
+                states = np.lib.format.open_memmap(f, mode="w+", dtype=np.float64, shape=(K + 1, system.n))
+                k0 = 0
+            _march_state(system, cn, states, k0, progress, ck)
+            states.flush()
+            del states
+            ck.unlink(missing_ok=True)
+            write_json_atomic(part / "done.json", key)
+            os.replace(part, final)
+    return np.load(final / "states.npy", mmap_mode="r")
+
+
+def _march_state(system: BlasiusSystem, cn: CrankNicolson | None, states: NDArray, k0: int,
+                 progress: bool, checkpoint: Path | None) -> None:
+    """Fill ``states[k0+1:]`` by Crank--Nicolson from ``states[k0]`` (F_w held on the first interval)."""
+    gp = system.grid
+    cn = cn or CrankNicolson(system, gp.dt_internal)
+    K = states.shape[0] - 1
+    psi = np.array(states[k0], dtype=float)
+    last = time.monotonic()
+    with progress_bar(K, "impulse response (full state)", unit="sample", enabled=progress, initial=k0) as bar:
+        for k in range(k0 + 1, K + 1):
+            psi = cn.advance(psi, gp.substeps, system.F_w if k == 1 else None)
+            states[k] = psi
+            bar.update(1)
+            if checkpoint is not None and time.monotonic() - last > system.cfg.checkpoint_seconds:
+                states.flush()
+                write_json_atomic(checkpoint, {"k": k})
+                last = time.monotonic()

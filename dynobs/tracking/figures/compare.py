@@ -1,0 +1,154 @@
+"""The figures of §5 of [1] (Figures 13, 14, 15) and of the studies past it; numerics never plot.
+
+Each function takes arrays and returns a :class:`matplotlib.figure.Figure`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from dynobs.data import SnapshotGrid
+
+from . import new_figure
+
+TRUE = dict(color="k", lw=0.8, label="simulation")
+#: line styles of the estimators, by kind (the identified observer red dashed, as in Figs 13-14)
+STYLES = {"observer": dict(color="tab:red", ls="--", lw=0.9), "galerkin_kalman": dict(color="tab:blue", lw=0.9),
+          "lse": dict(color="tab:blue", lw=0.9)}
+
+
+def _series_rows(rows, t, estimates: Mapping[str, tuple[str, Mapping[str, np.ndarray]]], window):
+    fig = new_figure((8, 1.9 * len(rows)))
+    axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (key, label, truth) in zip(axes, rows):
+        ax.plot(t, truth, **TRUE)
+        for name, (kind, series) in estimates.items():
+            ax.plot(t, series[key], label=name, **STYLES.get(kind, {}))
+        ax.axvspan(window[0], window[1], color="0.93", zorder=-1)
+        ax.set_ylabel(label)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t")
+    return fig
+
+
+def fig13_galerkin(t, truth: Mapping[str, np.ndarray], estimates, window):
+    """Fig. 13: y_e,1, y_e,10 and E from s, identified and Galerkin-Kalman observers (common basis)."""
+    rows = [("y1", "$y_1$", truth["y1"]), ("y10", "$y_{10}$", truth["y10"]), ("E", "E", truth["E"])]
+    return _series_rows([r for r in rows if r[2] is not None], t, estimates, window)
+
+
+def fig13_impulse(n_lags_dt: float, responses: Mapping[str, tuple[str, np.ndarray]]):
+    """Fig. 13 as in its caption: responses of y_e,1, y_e,10 and E = Y_e^T Y_e to a unit pulse of s."""
+    fig = new_figure((8, 5.4))
+    axes = fig.subplots(3, 1, sharex=True)
+    for name, (kind, h) in responses.items():
+        lag = n_lags_dt * np.arange(h.shape[1])
+        st = STYLES.get(kind, {})
+        axes[0].plot(lag, h[0], label=name, **st)
+        if h.shape[0] >= 10:
+            axes[1].plot(lag, h[9], **st)
+        axes[2].plot(lag, (h**2).sum(axis=0), **st)
+    for ax, lab in zip(axes, ("$y_{e,1}$", "$y_{e,10}$", "E")):
+        ax.set_ylabel(lab)
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("response to a unit pulse of s at lag 0")
+    axes[-1].set_xlabel("lag (time units)")
+    return fig
+
+
+def fig14_lse(t, truth: Mapping[str, np.ndarray], estimates, window):
+    """Fig. 14: E, y_1, y_10, y_20 on the testing run: simulation, observer and LSE."""
+    rows = [("E", "E", truth["E"]), ("y1", "$y_1$", truth["y1"]), ("y10", "$y_{10}$", truth["y10"]),
+            ("y20", "$y_{20}$", truth["y20"])]
+    return _series_rows([r for r in rows if r[2] is not None], t, estimates, window)
+
+
+def fig15_fields(grid: SnapshotGrid, t: float, fields: Mapping[str, np.ndarray], titles: Mapping[str, str]):
+    """Fig. 15: the streamwise velocity at one instant from the simulation and each estimator, one colour scale."""
+    u = {name: grid.to_fields(v)[0] for name, v in fields.items()}
+    vmax = max(float(np.abs(f).max()) for f in u.values()) or 1.0
+    n = len(u)
+    if len(grid.shape) == 1:
+        fig = new_figure((8, 1.2 + 0.9 * n))
+        axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+        for ax, (name, f) in zip(axes, u.items()):
+            ax.plot(grid.coords["x"], f, "k", lw=0.8)
+            ax.set_ylim(-vmax, vmax)
+            ax.set_title(titles.get(name, name), fontsize=8)
+        axes[-1].set_xlabel("x")
+        return fig
+    x, y = grid.coords["x"], grid.coords["y"]
+    cols = 2
+    rows = -(-n // cols)
+    fig = new_figure((12, 1.9 * rows + 0.6))
+    axes = fig.subplots(rows, cols, squeeze=False)
+    im = None
+    for i, ax in enumerate(axes.ravel()):
+        if i >= n:
+            ax.set_visible(False)
+            continue
+        name, f = list(u.items())[i]
+        im = ax.pcolormesh(x, y, f, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        ax.set_ylim(0, min(float(y.max()), 10.0))
+        ax.set_title(f"({chr(97 + i)}) {titles.get(name, name)}", fontsize=8)
+    fig.colorbar(im, ax=axes, shrink=0.6, label=f"u at t = {t:g}")
+    return fig
+
+
+def fig_galerkin_study(rows: Sequence[Mapping]):
+    """§3.3: the Galerkin model's stability and FIT_E against k, the snapshot interval and the length."""
+    fig = new_figure((12, 3.6))
+    axes = fig.subplots(1, 3)
+    for ax, (study, key, label) in zip(axes, (("k", "k", "k (POD modes)"), ("stride", "impulse_dt", "Δt of the snapshots"),
+                                              ("length", "impulse_length", "length of the impulse response"))):
+        pts = [r for r in rows if r["study"] == study and "fit_energy" in r]
+        if not pts:
+            ax.set_visible(False)
+            continue
+        xv = np.array([r[key] for r in pts], float)
+        fit = np.array([r["fit_energy"] for r in pts], float)
+        stable = np.array([bool(r["stable"]) for r in pts])
+        ax.plot(xv, np.clip(fit, -50, 100), "k.-")
+        ax.plot(xv[~stable], np.clip(fit[~stable], -50, 100), "rx", ms=9, label="unstable A_w")
+        ax.set_xlabel(label)
+        ax.set_ylabel("FIT_E (%) (clipped at -50)")
+        ax.set_ylim(-55, 102)
+        if (~stable).any():
+            ax.legend(fontsize=8)
+    fig.suptitle("Galerkin-Kalman observer: FIT_E and stability of A_w")
+    return fig
+
+
+def fig_q_study(rows: Sequence[Mapping], lines: Mapping[str, float]):
+    """FIT_E of the time-delay LSE against q, per layout, with other estimators' FIT_E as horizontal lines."""
+    fig = new_figure((6.5, 4))
+    ax = fig.subplots()
+    for layout in dict.fromkeys(r["layout"] for r in rows):
+        pts = [r for r in rows if r["layout"] == layout and "fit_energy" in r]
+        if pts:
+            ax.semilogx([r["q"] for r in pts], np.clip([r["fit_energy"] for r in pts], -50, 100), "o-",
+                        label=f"time-delay LSE, layout {layout}")
+    for (name, fit), color in zip(lines.items(), ("tab:red", "tab:green", "tab:purple", "tab:gray")):
+        if np.isfinite(fit):
+            ax.axhline(fit, color=color, ls="--", label=f"{name}: {fit:.2f}")
+    ax.set_xlabel("q (samples per sensor)")
+    ax.set_ylabel("FIT_E (%) (clipped at -50)")
+    ax.set_ylim(-55, 102)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig_lse_sweep(summary, key_layout: str, key_q: str):
+    """FIT_E (mean over the jobs of a point) of the LSE sweep against q, one line per layout."""
+    fig = new_figure((6.5, 4))
+    ax = fig.subplots()
+    for layout, g in summary.groupby(key_layout, sort=False):
+        g = g.sort_values(key_q)
+        ax.semilogx(g[key_q], np.clip(g["fit_energy_mean"], -50, 100), "o-", label=f"layout {layout}")
+    ax.set_xlabel("q (samples per sensor)")
+    ax.set_ylabel("FIT_E (%) (clipped at -50)")
+    ax.set_ylim(-55, 102)
+    ax.legend(fontsize=8)
+    return fig
