@@ -67,8 +67,8 @@ def test_claims_follow_the_numbers():
              _row("lse_e", "lse", "e", fit_energy=50.0, field_error_8000=0.8, t_trans=0.0),
              _row("lse_f_caption", "lse", "f_caption", fit_energy=5.0, field_error_8000=0.95, t_trans=0.0),
              _row("lse_f_text", "lse", "f_text", fit_energy=50.0, field_error_8000=0.5, t_trans=0.0)]
-    study = [{"study": "k", "k": 10, "impulse_dt": 5.0, "impulse_length": 3500.0, "rho_A_w": 1.01, "stable": False},
-             {"study": "k", "k": 90, "impulse_dt": 5.0, "impulse_length": 3500.0, "rho_A_w": 0.99, "stable": True}]
+    study = [{"study": "k", "k": 10, "impulse_dt": 5.0, "impulse_length": 3500.0, "stability": "marginal"},
+             {"study": "k", "k": 90, "impulse_dt": 5.0, "impulse_length": 3500.0, "stability": "stable"}]
     verdict = {c["claim"]: c["verdict"] for c in check_claims(table, study, [8000.0])}
     assert verdict["LSE from 10 sensors in [500, 950] is well below the observer in FIT_E"] == "confirmed"
     assert verdict["LSE from two sensors at x = 150 and 950 (caption) recovers almost nothing"] == "confirmed"

@@ -19,6 +19,7 @@ defaults:
       - lse_s
       - lse_delay_s
       - observer_two
+      - observer_two_near
       - lse_three
       - observer_three
   - _self_
@@ -32,4 +33,5 @@ galerkin:
 compare:
   q_study:
     layouts: [s]
-    q: [1, 10, 25, 50, 100, 150, 200, 300, 400, 500, 600, 800]
+    q: [1, 50, 100, 200, 300, 350, 400, 425, 450, 475, 500, 600, 800]
+    ridge: 1.0e-6            # s is narrow-band: its lagged samples are nearly collinear

@@ -92,15 +92,15 @@ def check_claims(table: Sequence[dict], galerkin_study: Sequence[dict], field_at
             f"y_1: {_fmt(obs['fit_y1'])} vs {_fmt(gk['fit_y1'])}; y_10: {_fmt(obs['fit_y10'])} vs "
             f"{_fmt(gk['fit_y10'])}; FIT_E {_fmt(obs['fit_energy'])} vs {_fmt(gk['fit_energy'])}",
             dy1 <= COMPARABLE and dy10 <= COMPARABLE)
-    built = [r for r in galerkin_study if "rho_A_w" in r]
+    built = [r for r in galerkin_study if "stability" in r]
     if built:
-        unstable = [r for r in built if not r["stable"]]
+        bad = [r for r in built if r["stability"] != "stable"]
+        n_unstable = sum(r["stability"] == "unstable" for r in built)
         add("Galerkin models from a coarsely sampled impulse response may be unstable", "§3.3",
-            "some model of the Galerkin study has rho(A_w) >= 1",
-            f"{len(unstable)} of {len(built)} models unstable"
-            + (f" (e.g. k = {unstable[0]['k']}, dt = {unstable[0]['impulse_dt']:g}, "
-               f"length {unstable[0]['impulse_length']:g})" if unstable else ""),
-            bool(unstable))
+            "some model of the Galerkin study is not stable (an eigenvalue of A'_w with Re >= 0)",
+            f"{n_unstable} unstable and {len(bad) - n_unstable} marginal of {len(built)} models"
+            + "".join(f"; {r['stability']}: k = {r['k']}, dt = {r['impulse_dt']:g}, length {r['impulse_length']:g}"
+                      for r in bad[:3]), bool(bad))
     curve = sorted((r for r in q_study if r["layout"] == "s" and "fit_energy" in r), key=lambda r: r["q"])
     for ref, name in ((obs, "the identified observer"), (_find(table, "true_kalman"), "the true Kalman filter")):
         if ref and curve:

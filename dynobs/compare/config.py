@@ -105,7 +105,10 @@ class CompareConfig:
     Attributes
     ----------
     estimators : dict name -> EstimatorConfig
-        Filled from ``conf/estimator/*.yaml`` (``experiment=compare_estimators``).
+        Filled from ``conf/estimator/<name>.yaml``, chosen by an experiment
+        (``experiment=compare_estimators``) or on the command line
+        (``task=compare +estimator=[observer,lse_d]``); a new estimator is a new file there
+        (OmegaConf cannot add a typed dict entry from a command-line override).
     primary : str or None
         Estimator whose FITs are also reported as the run's ``fit_energy``, ``fit_y1``, ...;
         None = the first one.

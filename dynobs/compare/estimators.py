@@ -137,7 +137,7 @@ def run_observer_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
     k, m = ob.L.shape
     h = obs.run_observer(ob.A_s, ob.L, d.pulse()) if m == 1 else None
     return Estimate(d.start_nan(Ye), names, k * k + k * m, t1 - t0, time.perf_counter() - t1,
-                    "sensor(s) and snapshots of a learning run", {"rho_A_s": ob.rho_A_s, "rho_A_w": ob.rho_A_w}, h)
+                    "sensors and snapshots of a learning run", {"rho_A_s": ob.rho_A_s, "rho_A_w": ob.rho_A_w}, h)
 
 
 # ---- the Galerkin-Kalman observer (§3, §5.1) --------------------------------------------------------
@@ -230,7 +230,7 @@ def run_lse_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
     Y = d.start_nan(est.estimate(d.sensors(names)[:, d.n0 :]))
     h = est.estimate(d.pulse()) if len(names) == 1 else None
     return Estimate(Y, names, est.n_parameters, t1 - t0, time.perf_counter() - t1,
-                    f"{len(names)} sensor(s) and snapshots of a learning run", {}, h)
+                    "sensors and snapshots of a learning run", {}, h)
 
 
 # ---- the Kalman filter of the true system (where the solver knows it) ------------------------------------

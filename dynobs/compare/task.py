@@ -152,18 +152,20 @@ def galerkin_study(d: CompareData, C_p: np.ndarray) -> list[dict]:
         row = {"study": study, "k": k, "impulse_dt": stride * full.dt,
                "impulse_length": (X.shape[1] * full.dt if length is None else min(length, X.shape[1] * full.dt))}
         t0 = time.perf_counter()
-        try:
+        try:  # the model (3.1)-(3.2) first, then its Kalman filter: either may fail, and is reported
             ip = ip if ip is not None else galerkin_modes(d, k, stride, length)
             Phi = ip.modes[:, :k]
+            cont = gal.project(full, Phi) if cont is None else cont
+            row.update(n_snapshots=ip.n_snap, growth_rate=cont.max_real_eigenvalue, stability=cont.stability,
+                       rho_A_w=gal.discretise(cont, full.dt, full.n_sub).rho)
             go = gal.galerkin_observer(full, Phi, G=g.G, method=g.riccati, projected=cont)
             v = validate_estimate(d, galerkin_estimate(d, go, full), C_p)
-            row.update(n_snapshots=ip.n_snap, growth_rate=go.growth_rate, rho_A_w=go.rom.rho, stable=go.rom.rho < 1,
-                       rho_A_s=go.rho_A_s, **{m: v.metrics[m] for m in ("fit_energy", "fit_y1", "fit_y10")}, error="")
+            row.update(rho_A_s=go.rho_A_s, **{m: v.metrics[m] for m in ("fit_energy", "fit_y1", "fit_y10")}, error="")
         except (ValueError, np.linalg.LinAlgError) as exc:  # a point that cannot be built is reported, not fatal
             row["error"] = str(exc).splitlines()[0]
         row["seconds"] = time.perf_counter() - t0
-        log.info("galerkin %s: %s", study, {k_: row[k_] for k_ in row if k_ in ("k", "impulse_dt", "impulse_length",
-                                                                                 "rho_A_w", "fit_energy", "error")})
+        log.info("galerkin %s: %s", study, {key: row[key] for key in ("k", "impulse_dt", "impulse_length", "stability",
+                                                                        "fit_energy", "error") if key in row})
         rows.append(row)
     return rows
 

@@ -221,6 +221,18 @@ class ContinuousROM:
         """Largest growth rate of A' (< 0: the continuous model is stable)."""
         return float(np.linalg.eigvals(self.A).real.max())
 
+    @property
+    def stability(self) -> str:
+        """``stable``, ``marginal`` (growth rate within 1e-8 of the spectrum's scale of zero) or ``unstable``.
+
+        Marginal models are the rule on the leading modes of an impulse response that has
+        decayed: with B' ~ 0 there, the Lyapunov equation of the snapshots makes
+        Lambda A' + A'^T Lambda ~ 0, so the eigenvalues of A' lie on the imaginary axis.
+        """
+        lam = np.linalg.eigvals(self.A)
+        g, tol = lam.real.max(), 1e-8 * np.abs(lam).max()
+        return "stable" if g < -tol else ("marginal" if g <= tol else "unstable")
+
 
 def project(full: FullSystem, Phi: np.ndarray) -> ContinuousROM:
     """Galerkin projection onto W-orthonormal modes Phi (n, k) (Eq. 3.1).

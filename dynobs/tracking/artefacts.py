@@ -112,7 +112,7 @@ __all__ = ["write_observer_artefacts", "write_stability_artefacts", "write_verif
 # ---- the comparison of §5 (Figures 13-15) -------------------------------------------------------------
 
 #: columns of the comparison table shown in report.md
-COMPARE_REPORT_COLUMNS = ("estimator", "kind", "sensors", "q", "fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp",
+COMPARE_REPORT_COLUMNS = ("estimator", "kind", "layout", "n_sensors", "q", "fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp",
                           "t_trans", "n_parameters", "seconds_fit")
 
 
@@ -147,12 +147,17 @@ def _compare_figures(cfg, res, run_dir: Path) -> None:
     f14 = res.figure_estimators(14)
     if len(f14) > 1:
         F.save(fc.fig14_lse(t, truth, series(f14), window), run_dir / "fig14_lse.png")
-    titles = {n: f"{n}: {' '.join(res.estimates[n].sensors)}" if len(res.estimates[n].sensors) <= 3
-              else f"{n}: {len(res.estimates[n].sensors)} sensors" for n in res.estimates}
+    from dynobs.lse import LAYOUTS
+
+    titles = {n: f"{n} ({res.configs[n].kind}): " + (LAYOUTS[res.configs[n].layout][0] if res.configs[n].layout in LAYOUTS
+                                                       else " ".join(res.estimates[n].sensors)) for n in res.estimates}
     titles["simulation"] = "simulation"
+    f15 = ["simulation"] + res.figure_estimators(15)
+    letters = {"simulation": "a", res.pick("observer", "s"): "b", **{res.pick("lse", lay): let for lay, let in
+               (("c", "c"), ("d", "d"), ("e", "e"), ("f_caption", "f"), ("f_text", "f'"))}}
+    panel = {n: f"({letters[n]}) {titles[n]}" if n in letters else titles[n] for n in titles}
     for tt, fields in res.fields:
-        f15 = ["simulation"] + res.figure_estimators(15)
-        F.save(fc.fig15_fields(res.learn.grid, tt, {n: fields[n] for n in f15}, titles),
+        F.save(fc.fig15_fields(res.learn.grid, tt, {n: fields[n] for n in f15}, panel),
                run_dir / f"fig15_fields_t{tt:g}.png")
         rest = ["simulation"] + [n for n in fields if n not in f15]
         if len(rest) > 1:
@@ -175,6 +180,8 @@ def write_compare_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
     """§5: ``comparison.csv``/``.parquet`` (one row per estimator), the studies and the claims as tables,
     Figures 13-15 and the studies' figures, ``run.rrd`` and ``report.md`` with the §5 rows."""
     import pandas as pd
+
+    from dynobs.lse import LAYOUTS
 
     from .tables import write_table
 
@@ -200,14 +207,19 @@ def write_compare_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
              + ", ".join(f"{m.get('field_error_projection_' + c[12:], float('nan')):.3g} at t = {c[12:]}" for c in err)
              + ").", ""]
     notes += _markdown(res.table, COMPARE_REPORT_COLUMNS + tuple(err) + ("rho_A_s", "rho_A_w"))
-    notes += ["", "What each needs: " + "; ".join(f"{r['estimator']}: {r['requires']}" for r in res.table), ""]
+    needs: dict[str, list[str]] = {}
+    for r in res.table:
+        needs.setdefault(r["requires"], []).append(r["estimator"])
+    notes += ["", "What building each needs: " + "; ".join(f"{', '.join(v)}: {k}" for k, v in needs.items()) + ".",
+              "Sensors of each layout: " + "; ".join(f"{lay}: {desc}" for lay, (desc, _) in LAYOUTS.items()
+                                                      if any(r["layout"] == lay for r in res.table)) + ".", ""]
     if res.claims:
         notes += ["### The statements of §5, checked (criteria in dynobs.compare.claims)", ""]
         notes += _markdown(res.claims, ("claim", "where", "criterion", "ours", "verdict"))
     if res.galerkin_study:
         notes += ["", "### Galerkin model against k and the impulse-response sampling (§3.3)", ""]
         notes += _markdown(res.galerkin_study, ("study", "k", "impulse_dt", "impulse_length", "n_snapshots",
-                                                "growth_rate", "rho_A_w", "stable", "fit_energy", "fit_y1", "fit_y10",
+                                                "growth_rate", "stability", "rho_A_w", "fit_energy", "fit_y1", "fit_y10",
                                                 "error"))
     if res.q_study:
         notes += ["", "### Time-delay LSE against q", ""]

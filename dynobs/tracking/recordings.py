@@ -191,7 +191,7 @@ def compare_recording(cfg: RunConfig, res, path: Path, *, recording_id: str) -> 
             if pts:
                 rec.log_bar_chart(f"compare/q_study/{layout}", np.clip([r["fit_energy"] for r in pts], -100.0, 100.0))
                 bars.append(f"compare/q_study/{layout}")
-        kpts = [r for r in res.galerkin_study if r["study"] == "k" and "rho_A_w" in r]
+        kpts = [r for r in res.galerkin_study if r["study"] == "k" and "rho_A_w" in r]  # the model, filter or not
         if kpts:
             rec.log_bar_chart("compare/galerkin/rho_A_w", np.array([r["rho_A_w"] for r in kpts]))
             bars.append("compare/galerkin/rho_A_w")

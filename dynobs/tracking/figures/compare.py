@@ -15,7 +15,7 @@ from . import new_figure
 
 TRUE = dict(color="k", lw=0.8, label="simulation")
 #: line styles of the estimators, by kind (the identified observer red dashed, as in Figs 13-14)
-STYLES = {"observer": dict(color="tab:red", ls="--", lw=0.9), "galerkin_kalman": dict(color="tab:blue", lw=0.9),
+STYLES = {"observer": dict(color="tab:red", ls="--", lw=0.9, zorder=3), "galerkin_kalman": dict(color="tab:blue", lw=0.9),
           "lse": dict(color="tab:blue", lw=0.9)}
 
 
@@ -92,7 +92,7 @@ def fig15_fields(grid: SnapshotGrid, t: float, fields: Mapping[str, np.ndarray],
         name, f = list(u.items())[i]
         im = ax.pcolormesh(x, y, f, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
         ax.set_ylim(0, min(float(y.max()), 10.0))
-        ax.set_title(f"({chr(97 + i)}) {titles.get(name, name)}", fontsize=8)
+        ax.set_title(titles.get(name, name), fontsize=8)
     fig.colorbar(im, ax=axes, shrink=0.6, label=f"u at t = {t:g}")
     return fig
 
@@ -103,21 +103,24 @@ def fig_galerkin_study(rows: Sequence[Mapping]):
     axes = fig.subplots(1, 3)
     for ax, (study, key, label) in zip(axes, (("k", "k", "k (POD modes)"), ("stride", "impulse_dt", "Δt of the snapshots"),
                                               ("length", "impulse_length", "length of the impulse response"))):
-        pts = [r for r in rows if r["study"] == study and "fit_energy" in r]
+        pts = [r for r in rows if r["study"] == study and "stability" in r]
         if not pts:
             ax.set_visible(False)
             continue
         xv = np.array([r[key] for r in pts], float)
-        fit = np.array([r["fit_energy"] for r in pts], float)
-        stable = np.array([bool(r["stable"]) for r in pts])
-        ax.plot(xv, np.clip(fit, -50, 100), "k.-")
-        ax.plot(xv[~stable], np.clip(fit[~stable], -50, 100), "rx", ms=9, label="unstable A_w")
+        fit = np.clip(np.array([r.get("fit_energy", np.nan) for r in pts], float), -50, 100)
+        stable = np.array([r["stability"] == "stable" for r in pts])
+        ax.plot(xv, fit, "k.-")
+        ax.plot(xv[~stable], np.nan_to_num(fit[~stable], nan=-50.0), "rx", ms=9, label="A'_w not stable")
+        failed = np.isnan(fit)
+        if failed.any():
+            ax.plot(xv[failed], np.full(failed.sum(), -50.0), "ko", mfc="none", ms=9, label="no Kalman filter")
         ax.set_xlabel(label)
         ax.set_ylabel("FIT_E (%) (clipped at -50)")
         ax.set_ylim(-55, 102)
-        if (~stable).any():
+        if (~stable).any() or failed.any():
             ax.legend(fontsize=8)
-    fig.suptitle("Galerkin-Kalman observer: FIT_E and stability of A_w")
+    fig.suptitle("Galerkin-Kalman observer: FIT_E and stability of the model A'_w")
     return fig
 
 
