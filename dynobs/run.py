@@ -50,6 +50,7 @@ class Task:
 def _tasks() -> dict[str, Task]:
     from . import pipeline as P
     from . import pipeline_control as PC
+    from .compare.task import run_compare_task
     from .tracking import artefacts as A
 
     return {
@@ -57,6 +58,7 @@ def _tasks() -> dict[str, Task]:
         "stability": Task(P.run_stability_task, A.write_stability_artefacts),
         "verify_solver": Task(P.run_verify_task, A.write_verify_artefacts),
         "control": Task(PC.run_control_task, A.write_control_artefacts, plans=True),
+        "compare": Task(run_compare_task, A.write_compare_artefacts, plans=True),
     }
 
 
@@ -88,7 +90,7 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
     from omegaconf import OmegaConf
 
     from .checks import require_finite
-    from .config import check_known_keys, make_plan, validate_task
+    from .config import PLANNED_TASKS, check_known_keys, make_plan, validate_task
 
     try:
         tree = OmegaConf.to_container(dcfg, resolve=True)
@@ -100,11 +102,15 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
             cfg.stability.validate()
         elif cfg.task == "verify_solver":
             cfg.verify.validate()
-        plan = make_plan(cfg) if cfg.task in ("observer", "control") else None
+        plan = make_plan(cfg) if cfg.task in PLANNED_TASKS else None
         if cfg.task == "control":
             from .pipeline_control import check_control
 
             check_control(cfg, plan)
+        elif cfg.task == "compare":
+            from .compare.config import check_compare
+
+            check_compare(cfg, plan)
     except ConfigError:
         raise
     except (ValueError, TypeError, KeyError) as exc:

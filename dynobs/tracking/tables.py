@@ -42,6 +42,8 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
         "solver.grid", "pod.k", "ident.section", "control.objective", "control.weight", "control.window",
         "control.excitation.kind", "control.excitation.amplitude", "data.seed_learn", "data.seed_test",
     ),
+    "compare": ("solver.grid", "pod.k", "ident.n_snap", "ident.section", "galerkin.k", "data.seed_learn",
+                "data.seed_test"),
 }
 SECTION_KEY = "ident.section"
 METRICS = ("fit_energy", "fit_energy_oracle", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
@@ -65,7 +67,7 @@ def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def run_row(cfg_dict: dict[str, Any], overrides: Iterable[str], task: str) -> dict[str, Any]:
     """The identifying keys of a run: task, experiment, solver, the task's core keys and every override."""
     flat = flatten(cfg_dict)
-    solver = flat.get("solver.name") if task in ("observer", "control") else "blasius"
+    solver = flat.get("solver.name") if task in ("observer", "control", "compare") else "blasius"
     keys = [k for k in CORE_KEYS.get(task, ()) if k in flat and flat[k] is not None]
     for o in overrides:
         k = o.split("=", 1)[0].lstrip("+~")
