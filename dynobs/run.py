@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 log = logging.getLogger("dynobs.run")
 
@@ -72,14 +71,6 @@ class ConfigError(ValueError):
 
 class Killed(BaseException):
     """SIGTERM received: the run ends with ``status: killed``."""
-
-
-def _clean(v: Any) -> Any:
-    if isinstance(v, (np.floating, np.integer)):
-        v = v.item()
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    return v
 
 
 def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
@@ -140,7 +131,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     run time is recorded (``status: failed``, the traceback in ``error.txt`` and the
     log file) and re-raised; SIGTERM/SIGINT are recorded as ``status: killed``.
     """
-    from .tracking.tables import process_start, run_row
+    from .tracking.tables import json_value, process_start, run_row
 
     cfg, tree, plan = prepare(dcfg)
     if not TASKS:
@@ -191,7 +182,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
             metrics["seconds_total"] = time.perf_counter() - t0
-            clean = {k: _clean(v) for k, v in metrics.items()}
+            clean = {k: json_value(v) for k, v in metrics.items()}
             write_json_atomic(run_dir / "metrics.json", clean)
             if table:
                 _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
@@ -227,6 +218,8 @@ def _job(dcfg) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
+    from .tracking.tables import json_value
+
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     multirun = hc.mode == RunMode.MULTIRUN
@@ -246,7 +239,7 @@ def _job(dcfg) -> float | None:
             return None
         raise SystemExit(1) from None
     summary = {k: v for k, v in metrics.items() if k.startswith(("fit_", "rho_", "re_crit", "status"))}
-    log.info("metrics: %s", json.dumps({k: _clean(v) for k, v in summary.items()}))
+    log.info("metrics: %s", json.dumps({k: json_value(v) for k, v in summary.items()}))
     log.info("run directory: %s", run_dir)
     return metrics.get("fit_energy")
 

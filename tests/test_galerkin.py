@@ -119,7 +119,8 @@ def test_galerkin_model_converges_to_the_true_kalman_filter_with_k():
 
 def test_blasius_full_system_uses_the_solvers_maps(tmp_path):
     from dynobs.solver import blasius as bl
-    from dynobs.solver.blasius.run import impulse_response, impulse_response_state
+    from dynobs.solver.blasius.loops import impulse_response_state
+    from dynobs.solver.blasius.run import impulse_response
 
     cfg = bl.Config(grid="tiny", impulse_cache="", impulse_time=200.0)
     system = bl.build_system(cfg)

@@ -13,7 +13,7 @@ the whole domain, sampled every ``solver.dt``, as states (n, K+1).
   it is a norm of the state) with the solver's own velocity map and quadrature
   (trapezoid in x, Clenshaw–Curtis in y); A = M^-1 L and f = M^-1 F_w from
   M dpsi/dt = L psi + F_w w; the impulse response by the solver's Crank–Nicolson
-  stepper (:func:`dynobs.solver.blasius.run.impulse_response_state`, cached).
+  stepper (:func:`dynobs.solver.blasius.loops.impulse_response_state`, cached).
 
 References
 ----------
@@ -109,7 +109,7 @@ def full_system_and_impulse(solver_cfg: Any, cache_dir: Path, *, progress: bool 
         return full, ginzburg_landau_impulse(solver_cfg, full, extra["A"], T), extra
     if name == "blasius":
         from ..solver.blasius import build_system
-        from ..solver.blasius.run import impulse_response_state
+        from ..solver.blasius.loops import impulse_response_state
 
         system = build_system(solver_cfg)
         states = impulse_response_state(system, cache_dir=cache_dir, impulse_time=length, progress=progress)

@@ -115,7 +115,8 @@ def resolve_status(row: dict[str, Any]) -> str:
     return status
 
 
-def _clean(v: Any) -> Any:
+def json_value(v: Any) -> Any:
+    """A metric as JSON takes it: NumPy scalars as Python numbers, NaN and Inf as None."""
     if isinstance(v, (np.floating, np.integer)):
         v = v.item()
     if isinstance(v, float) and not np.isfinite(v):
@@ -127,7 +128,7 @@ def append_row(stem: Path | str, row: dict[str, Any]) -> None:
     """Append ``row`` to ``<stem>.jsonl`` (locked) and refresh ``<stem>.parquet`` / ``.csv``."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
-    line = json.dumps({k: _clean(v) for k, v in row.items()}, sort_keys=True, default=str)
+    line = json.dumps({k: json_value(v) for k, v in row.items()}, sort_keys=True, default=str)
     with FileLock(str(stem) + ".lock"):
         with open(stem.with_suffix(".jsonl"), "a", encoding="utf-8") as f:
             f.write(line + "\n")

@@ -12,7 +12,9 @@ Layout
                (:func:`build_system` -> :class:`BlasiusSystem`)
 ``stepper``    how to step: Crank--Nicolson with one block-tridiagonal factorisation
 ``run``        :func:`simulate` (solver interface, with an optional actuator signal),
-               :func:`simulate_closed_loop`, :func:`impulse_response`, :func:`actuator_response`
+               :func:`impulse_response` (cached, resumable), :func:`noise_response`
+``loops``      :func:`simulate_closed_loop` and :func:`actuator_response` (§6),
+               :func:`impulse_response_state` (the full state, for the Galerkin model of §3.1)
 
 Grid presets (measured on the 2-core Xeon of this project; see benchmarks/bench_solver.py)
 -----------------------------------------------------------------------------------------
@@ -32,13 +34,13 @@ References
 
 from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
-from .run import (ImpulseResponse, actuator_response, draw_noise, impulse_response, noise_response, simulate,
-                  simulate_closed_loop)
+from .loops import actuator_response, impulse_response_state, simulate_closed_loop
+from .run import ImpulseResponse, draw_noise, impulse_response, noise_response, simulate
 from .stepper import BlockTridiagLU, CrankNicolson
 
 __all__ = [
     "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "BlasiusSystem", "build_system",
     "ImpulseResponse", "actuator_response", "draw_noise", "impulse_response", "noise_response", "simulate",
-    "simulate_closed_loop",
+    "simulate_closed_loop", "impulse_response_state",
     "BlockTridiagLU", "CrankNicolson",
 ]
