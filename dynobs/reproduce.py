@@ -1,8 +1,8 @@
 """Reproduce the paper with one command and write one report.
 
-    python -m dynobs.reproduce                    # paper grid: stability, §4, both Figure 10 panels
+    python -m dynobs.reproduce                    # paper grid: stability, §4, both Figure 10 panels, §5, §6
     python -m dynobs.reproduce --grid quick       # the same on the quick grid
-    python -m dynobs.reproduce --no-sweeps        # stability and §4 only (minutes)
+    python -m dynobs.reproduce --no-sweeps        # without the Figure 10 sweeps
 
 Each step is an ordinary run of ``python -m dynobs.run`` (its own run directory, metrics,
 recording and results-table row) under ``outputs/paper/<date>_<time>/``; the report
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .tracking.report import observer_numbers, stability_numbers, sweep_numbers, write_report
+from .tracking.report import control_numbers, observer_numbers, stability_numbers, sweep_numbers, write_report
 
 #: name -> (multirun?, overrides); the order is the paper's
 STEPS = {
@@ -34,6 +34,9 @@ STEPS = {
     "observer": (False, []),
     "fig10_nsnap": (True, ["+sweep=fig10_nsnap"]),
     "fig10_k": (True, ["+sweep=fig10_k"]),
+    "compare": (False, ["experiment=compare_estimators"]),
+    "control_energy": (False, ["experiment=control", "control=lqr_energy"]),
+    "control_cp": (False, ["experiment=control", "control=lqr_cp"]),
 }
 
 
@@ -83,7 +86,16 @@ def main(argv: list[str] | None = None) -> int:
         if name in dirs and (dirs[name] / "summary.csv").exists():
             numbers.update(sweep_numbers(pd.read_csv(dirs[name] / "summary.csv"), key, str(dirs[name])))
             figures += sorted(dirs[name].glob("fig10_*.png"))
+    for name in ("control_energy", "control_cp"):
+        f = dirs.get(name, out / name) / "metrics.json"
+        if f.exists():
+            numbers.update(control_numbers(json.loads(f.read_text()), str(dirs[name])))
+            figures += sorted(dirs[name].glob("fig16_*.png"))
     notes = [f"Steps that did not finish: {', '.join(failed)} (see their run directories)."] if failed else []
+    if "compare" in dirs and (dirs["compare"] / "report.md").exists():
+        figures += sorted(dirs["compare"].glob("fig1[345]_*.png"))
+        notes.append(f"§5, every estimator on the same testing run: the comparison table and the claims of §5 "
+                     f"checked are in {dirs['compare'] / 'report.md'}.")
     report = write_report(out / "report.md", numbers, title=f"reproduction ({a.grid} grid)", figures=figures,
                           notes=notes)
     print(f"report: {report}")
