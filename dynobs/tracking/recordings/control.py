@@ -36,9 +36,9 @@ CLOSED_STYLE = ("controlled", (25, 25, 25))
 REFERENCE_STYLE = ("LQG of the true system", (40, 90, 220))
 
 
-def _log10(e: np.ndarray) -> np.ndarray:
-    e = np.asarray(e, dtype=float)
-    return np.log10(np.maximum(e, np.finfo(float).tiny))
+def _log10(e: np.ndarray, floor: float) -> np.ndarray:
+    """log10 E, with E floored at ``floor`` (the flow starts from rest: E = 0 at t = 0)."""
+    return np.log10(np.maximum(np.asarray(e, dtype=float), floor))
 
 
 def _numbers(res: ControlResult) -> str:
@@ -56,15 +56,16 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
     st = max(1, cfg.tracking.series_stride)
     t = np.asarray(res.t)[::st]
     cl, ref = res.closed, res.reference
-    series = {"control/energy/open": (_log10(res.E_open), OPEN_STYLE),
-              "control/energy/closed": (_log10(cl.E), CLOSED_STYLE),
+    floor = 1e-6 * float(np.max(res.E_open)) or 1e-300  # six decades below the uncontrolled peak
+    series = {"control/energy/open": (_log10(res.E_open, floor), OPEN_STYLE),
+              "control/energy/closed": (_log10(cl.E, floor), CLOSED_STYLE),
               "control/u/closed": (cl.u, CLOSED_STYLE), "control/s/closed": (cl.s, CLOSED_STYLE),
               "control/cp/open": (res.cp_open, OPEN_STYLE), "control/cp/closed": (cl.cp, CLOSED_STYLE)}
     if ref is not None:
-        series["control/energy/reference"] = (_log10(ref.E), REFERENCE_STYLE)
+        series["control/energy/reference"] = (_log10(ref.E, floor), REFERENCE_STYLE)
         series["control/u/reference"] = (ref.u, REFERENCE_STYLE)
         series["control/cp/reference"] = (ref.cp, REFERENCE_STYLE)
-    groups = {"log₁₀ E(t) in the control window (Fig. 16)": "control/energy/", "actuator u(t)": "control/u/",
+    groups = {"log₁₀ E(t) in the control window (Fig. 16; floor: 10⁻⁶ of the uncontrolled peak)": "control/energy/", "actuator u(t)": "control/u/",
               "input sensor s(t), controlled": "control/s/", "downstream sensor c_p(t)": "control/cp/"}
     fields = res.fields if cfg.tracking.fields else []
     q = time_quantum(t, np.array([f[0] for f in fields]))
@@ -84,7 +85,7 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
         if fields:
             comp = res.window.grid.components[0]
             views = paired_fields(rec, cfg, res.window.grid, fields, "Re q" if comp == "re" else comp,
-                                  titles=("uncontrolled", "controlled (LQR on the identified observer)"),
+                                  titles=("uncontrolled", "controlled, LQR on the observer"),
                                   root="control/fields", names=("open", "closed"))
             root = rrb.Horizontal(time_col, rrb.Vertical(*views, name="fields, open vs closed loop"), numbers,
                                   column_shares=[0.42, 0.4, 0.18], name=f"control run {ident.name}")
