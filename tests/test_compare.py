@@ -140,3 +140,34 @@ def test_lse_sweep_figure(tmp_path):
                             "compare.estimators.lse.q": [1, 10, 1, 10], "fit_energy_mean": [50.0, 70.0, 20.0, 40.0]})
     write_lse_sweep_artefacts(tmp_path, summary)
     assert (tmp_path / "fig_lse_sweep.png").stat().st_size > 1000
+
+
+def test_multi_sensor_observer_reproduces_a_two_input_system_under_the_default_ident():
+    """The observer from two sensors (identification with several inputs) under the default
+    ``ident.method=markov`` (one input only) uses the subspace method: on noiseless data from a
+    known 2-input system its observer (4.3) reproduces the outputs."""
+    from types import SimpleNamespace
+
+    import scipy.linalg as sla
+
+    from dynobs.compare.estimators import identify_multi_input
+    from dynobs.ident import IdentConfig
+
+    rng = np.random.default_rng(4)
+    n, N = 4, 3000
+    A = sla.block_diag(0.9 * np.array([[np.cos(0.4), -np.sin(0.4)], [np.sin(0.4), np.cos(0.4)]]),
+                       [[0.7]], [[-0.5]])
+    B, C = rng.standard_normal((n, 2)), rng.standard_normal((n, n))
+    U = rng.standard_normal((2, N))
+    x, Y = np.zeros(n), np.empty((n, N))
+    for t in range(N):
+        Y[:, t] = C @ x
+        x = A @ x + B @ U[:, t]
+    cfg = SimpleNamespace(ident=IdentConfig(past_horizon=6))
+    assert cfg.ident.method == "markov"
+    ob = identify_multi_input(cfg, SimpleNamespace(n_snap=N, order=n), U, Y)
+    Y_e = np.zeros((n, N))
+    for t in range(N - 1):
+        Y_e[:, t + 1] = ob.A_s @ Y_e[:, t] + ob.L @ U[:, t]
+    err = np.linalg.norm(Y_e[:, 200:] - Y[:, 200:]) / np.linalg.norm(Y[:, 200:])
+    assert err < 1e-6, err

@@ -108,8 +108,11 @@ class Estimate:
 def identify_multi_input(cfg: Any, plan: Any, U: np.ndarray, Y: np.ndarray) -> obs.Observer:
     """The identified observer (4.3) with several sensors as inputs, U (m, n_snap) and Y (k, n_snap).
 
-    The default past horizon is the estimated delay from the first sensor, at least
-    ceil(order / m) (past-input instruments need p m >= order).
+    Several inputs: the subspace method (``ident.method=markov`` takes one input). Its
+    options come from ``ident.*``; under the default ``ident.method=markov`` the paper's
+    recipe (``conf/ident/subspace.yaml``: past-input instruments, unstable poles reflected)
+    is used. The default past horizon is the estimated delay from the first sensor, at
+    least ceil(order / m) (past-input instruments need p m >= order).
     """
     i = cfg.ident
     m = U.shape[0]
@@ -119,7 +122,9 @@ def identify_multi_input(cfg: Any, plan: Any, U: np.ndarray, Y: np.ndarray) -> o
         p = max(-(-plan.order // m), ident_mod.estimate_delay(U, Y, max_lag=max(plan.order, p_max)))
     opts = {name: getattr(i, name) for name in ("future_horizon", "instruments", "stabilize", "estimate_x0",
                                                  "instrument_energy")}
-    model = ident_mod.METHODS[i.method](U, Y, plan.order, past_horizon=p, **opts)
+    if i.method != "subspace":
+        opts.update(instruments="past_inputs", stabilize="reflect")
+    model = ident_mod.identify_subspace(U, Y, plan.order, past_horizon=p, **opts)
     return obs.build_observer(model, U, Y)
 
 

@@ -64,14 +64,14 @@ def _fields(rec: RunRecording, cfg: RunConfig, res: CompareResult) -> list[rrb.V
     if len(grid.shape) == 1:
         frame = P.Frame((float(x[0]), float(x[-1])), (-1.15 * vmax, 1.15 * vmax), width=100, height=40)
         P.draw_axes(rec, "compare/fields/axes", frame, x_label="x", y_label=label)
-        for j, name in enumerate(names):
+        for j, name in enumerate(names):  # the legend, right of the axes
             colour = TRUE_STYLE[1] if j == 0 else COLOURS[(j - 1) % len(COLOURS)]
-            P.draw_text(rec, f"compare/fields/axes/legend/{j}", frame, float(x[0]) + 0.02 * (x[-1] - x[0]),
-                        (1.05 - 0.12 * j) * vmax, f"— {name}", colour=colour)
+            P.draw_text(rec, f"compare/fields/axes/legend/{j}", frame, float(x[-1]) + 0.08 * (x[-1] - x[0]),
+                        (1.0 - 0.2 * j) * vmax, f"— {name}", colour=colour)
             for tt, f in res.fields:
                 P.draw_curve(rec, f"compare/fields/{name}", frame, x, grid.to_fields(f[name])[0], colour=colour,
                              t=tt, width=1.5 if j == 0 else 1.0)
-        bounds = frame.bounds()
+        bounds = frame.bounds(right=30)
     else:
         sx = max(1, int(cfg.tracking.field_stride[1]))
         y_top = min(Y_MAX, float(grid.coords["y"].max()))
@@ -149,7 +149,9 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
         ts = [series_view(name, ents, n_range, timeline=rec.timeline, legend=name.startswith("energy"))
               for name, ents in groups.items()]
         time_col = rrb.Vertical(*ts, name=f"testing run against {rec.timeline}")
-        text = {"compare/table": ("comparison table", records_markdown(res.table)),
+        short = ("estimator", "fit_energy", "fit_y1", "fit_y10", "fit_cp", "t_trans", "n_parameters")
+        text = {"compare/summary": ("FITs", records_markdown(res.table, short)),
+                "compare/table": ("comparison table", records_markdown(res.table)),
                 "compare/claims": ("claims of §5", records_markdown(res.claims)),
                 "compare/galerkin_study": ("Galerkin study", records_markdown(res.galerkin_study)),
                 "compare/q_study_table": ("time-delay LSE study", records_markdown(res.q_study)),
