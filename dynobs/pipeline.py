@@ -336,8 +336,12 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
         x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
         m["t_conv_distance"] = float(learn.grid.coords["x"].max() - x_s)
         m["first_mode_at_sensor"] = pod_mod.first_mode_at(learn.grid, pr.pod, x_s)  # Fig. 12
-    with timer("oracle"):
-        m.update(oracle_metrics(cfg, plan, test, pr, cache_root))
+    with timer("oracle"):  # a diagnostic: its failure is reported, it does not fail the run
+        try:
+            m.update(oracle_metrics(cfg, plan, test, pr, cache_root))
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            log.warning("the Wiener oracle could not be computed: %s", exc)
+            m["oracle_error"] = str(exc)
     if m["status"] == "diverged":
         log.warning("the observer diverged (rho(A~_s) = %.6f, finite estimate: %s)", rho_s, finite)
     fields = reconstruct_fields(cfg.validation.fields_at, test, pr.pod, v.Y_est)

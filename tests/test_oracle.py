@@ -136,3 +136,19 @@ def test_a_diverged_observer_is_reported_as_diverged(compose_cfg, gl_cache, tmp_
     assert list(table["status"]) == ["diverged"]
     s = summarize(table, ["pod.k"])
     assert s.loc[0, "n_diverged"] == 1 and s.loc[0, "n_ok"] == 0
+
+
+def test_an_oracle_that_cannot_be_computed_does_not_fail_the_run(compose_cfg, gl_cache, monkeypatch):
+    """The oracle is a diagnostic: when the Wiener predictor cannot be formed (e.g. an
+    impulse response that has not decayed on an unresolved grid) the run still ends ok,
+    with the reason in ``oracle_error`` and no ``fit_energy_oracle``."""
+    from dynobs import oracle
+
+    def fails(*args, **kwargs):
+        raise ValueError("the Wiener predictor has not decayed within 8192 taps; raise n_fft")
+
+    monkeypatch.setattr(oracle, "wiener_predictor", fails)
+    cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}", "progress=false"]))
+    m = P.run_observer_task(cfg, make_plan(cfg)).metrics
+    assert m["status"] == "ok" and np.isfinite(m["fit_energy"])
+    assert "fit_energy_oracle" not in m and "has not decayed" in m["oracle_error"]
