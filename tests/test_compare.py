@@ -123,7 +123,8 @@ def test_ginzburg_landau_comparison_end_to_end(compose_cfg, tmp_path):
     n_val = int(round((1100 - 100) / 0.5)) + 1
     for name in ("simulation", "observer", "galerkin", "lse_s", "lse_delay_s"):
         assert rows[f"compare/energy/{name}"] == n_val
-    assert rows["compare/fields/simulation"] == rows["compare/fields/observer"] == rows["compare/fields/galerkin"] == 1
+    assert rows["compare/fields/simulation"] == rows["compare/fields/observer"] == 1  # Figure 15
+    assert rows["compare/fields_other/simulation"] == rows["compare/fields_other/galerkin"] == 1
     assert {"compare/table", "compare/claims", "compare/q_study/s", "compare/q_study/observer"} <= set(rows)
     report = (run_dir / "report.md").read_text()
     assert "## §5: the identified observer against its rivals" in report and "lse_delay_s" in report

@@ -53,48 +53,58 @@ def records_markdown(rows: list, columns=None) -> str:
 
 
 def _fields(rec: RunRecording, cfg: RunConfig, res: CompareResult) -> list[rrb.View]:
-    """Figure 15: per instant, the simulation and the estimators stacked, one colour scale."""
+    """Figure 15 (simulation, observer, LSE c-f'), then the other estimators: per instant, stacked
+    on one colour scale (that of the simulation), one view per group and instant."""
     grid = res.learn.grid
-    first = ["simulation"] + [n for n in res.figure_estimators(15) if n in res.fields[0][1]]
-    names = first + [n for n in res.fields[0][1] if n not in first]  # Figure 15's first, then the others
+    present = res.fields[0][1]
+    first = ["simulation"] + [n for n in res.figure_estimators(15) if n in present]
+    others = [n for n in present if n not in first]
     label = "Re q" if grid.components[0] == "re" else grid.components[0]
     vmax = max(float(np.nanmax(np.abs(grid.to_fields(f["simulation"])[0]))) for _, f in res.fields) or 1.0
-    x = grid.coords["x"]
     views = []
+    for root, names, what in (("compare/fields", first, "Fig. 15: simulation, observer, LSE layouts"),
+                              ("compare/fields_other", ["simulation"] + others, "the other estimators")):
+        if len(names) < 2:
+            continue
+        bounds = _stack(rec, cfg, res, root, names, vmax, label)
+        for tt, _ in res.fields:
+            views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label} at t = {tt:g} ({what}), one colour "
+                                           f"scale ±{vmax:.3g}", visual_bounds=bounds,
+                                           time_ranges=pinned(rec.timeline, int(rec.index(tt)[0]))))
+    return views
+
+
+def _stack(rec: RunRecording, cfg: RunConfig, res: CompareResult, root: str, names: list[str], vmax: float,
+           label: str) -> rrb.VisualBounds2D:
+    """The fields of ``names`` under ``root``: stacked images (2-D) or curves on one axis (1-D)."""
+    grid = res.learn.grid
+    x = grid.coords["x"]
     if len(grid.shape) == 1:
         frame = P.Frame((float(x[0]), float(x[-1])), (-1.15 * vmax, 1.15 * vmax), width=100, height=40)
-        P.draw_axes(rec, "compare/fields/axes", frame, x_label="x", y_label=label)
+        P.draw_axes(rec, f"{root}/axes", frame, x_label="x", y_label=label)
         for j, name in enumerate(names):  # the legend, right of the axes
             colour = TRUE_STYLE[1] if j == 0 else COLOURS[(j - 1) % len(COLOURS)]
-            P.draw_text(rec, f"compare/fields/axes/legend/{j}", frame, float(x[-1]) + 0.08 * (x[-1] - x[0]),
+            P.draw_text(rec, f"{root}/axes/legend/{j}", frame, float(x[-1]) + 0.08 * (x[-1] - x[0]),
                         (1.0 - 0.2 * j) * vmax, f"— {name}", colour=colour)
             for tt, f in res.fields:
-                P.draw_curve(rec, f"compare/fields/{name}", frame, x, grid.to_fields(f[name])[0], colour=colour,
+                P.draw_curve(rec, f"{root}/{name}", frame, x, grid.to_fields(f[name])[0], colour=colour,
                              t=tt, width=1.5 if j == 0 else 1.0)
-        bounds = frame.bounds(right=30)
-    else:
-        sx = max(1, int(cfg.tracking.field_stride[1]))
-        y_top = min(Y_MAX, float(grid.coords["y"].max()))
-        frames = [P.Frame((float(x[0]), float(x[-1])), (0.0, y_top), top=0.0, width=100, height=12)]
-        for _ in names[1:]:
-            frames.append(frames[-1].below(5))
-        last = frames[-1]
-        bar = P.Frame((-vmax, vmax), (0.0, 1.0), left=30, top=last.top + last.height + 11, width=40, height=2.0)
-        for j, (name, fr) in enumerate(zip(names, frames)):
-            P.draw_axes(rec, f"compare/fields/axes/{j}", fr, title=name, zero_line=False, grid=False,
-                        x_label="x" if j == len(names) - 1 else "", x_tick_labels=j == len(names) - 1,
-                        y_ticks=np.array([0.0, y_top]))
-            for tt, f in res.fields:
-                P.draw_image(rec, f"compare/fields/{name}", fr, _field_2d(grid, f[name], sx)[0],
-                             limits=(-vmax, vmax), t=tt)
-        P.draw_colour_bar(rec, "compare/fields/colour_bar", bar, (-vmax, vmax), label=label)
-        bounds = P.union_bounds(*frames, bar, bottom=6)
-    for tt, _ in res.fields:
-        n = int(rec.index(tt)[0])
-        views.append(rrb.Spatial2DView(origin="/compare/fields", name=f"{label} at t = {tt:g} (Fig. 15): simulation "
-                                       f"and estimators, one colour scale ±{vmax:.3g}", visual_bounds=bounds,
-                                       time_ranges=pinned(rec.timeline, n)))
-    return views
+        return frame.bounds(right=30)
+    sx = max(1, int(cfg.tracking.field_stride[1]))
+    y_top = min(Y_MAX, float(grid.coords["y"].max()))
+    frames = [P.Frame((float(x[0]), float(x[-1])), (0.0, y_top), top=0.0, width=100, height=14)]
+    for _ in names[1:]:
+        frames.append(frames[-1].below(7))
+    last = frames[-1]
+    bar = P.Frame((-vmax, vmax), (0.0, 1.0), left=30, top=last.top + last.height + 11, width=40, height=2.0)
+    for j, (name, fr) in enumerate(zip(names, frames)):
+        P.draw_axes(rec, f"{root}/axes/{j}", fr, title=name, zero_line=False, grid=False,
+                    x_label="x" if j == len(names) - 1 else "", x_tick_labels=j == len(names) - 1,
+                    y_ticks=np.array([0.0, y_top]))
+        for tt, f in res.fields:
+            P.draw_image(rec, f"{root}/{name}", fr, _field_2d(grid, f[name], sx)[0], limits=(-vmax, vmax), t=tt)
+    P.draw_colour_bar(rec, f"{root}/colour_bar", bar, (-vmax, vmax), label=label)
+    return P.union_bounds(*frames, bar, bottom=6)
 
 
 def _q_study(rec: RunRecording, res: CompareResult) -> rrb.View | None:
@@ -160,7 +170,7 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
             rec.log_text(ent, md)
         numbers = rrb.Tabs(*[rrb.TextDocumentView(origin=f"/{e}", name=n) for e, (n, _) in text.items()],
                            name="numbers")
-        middle = ([rrb.Vertical(*_fields(rec, cfg, res), name="fields (Fig. 15)")] if fields else [])
+        middle = list(_fields(rec, cfg, res)) if fields else []
         qv = _q_study(rec, res)
         if qv is not None:
             middle.append(qv)
