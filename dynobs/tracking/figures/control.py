@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from dynobs.data import SnapshotGrid
 
@@ -93,6 +94,9 @@ def tradeoff(summary: pd.DataFrame, *, x: str = "u_rms", key: str = "control.wei
             ax.plot(g["ref_u_rms_mean"], g["ref_reduction_mean"], "--", color=eb.lines[0].get_color(), lw=1,
                     alpha=0.7, label=f"true-system LQG ({objective})")
     ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))  # 0.01, 0.02, 0.05, 0.1, ...
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("u_rms over the evaluation window")
     ax.set_ylabel("reduction of the objective (%)")
     ax.set_title(f"l over {summary[key].min():g}..{summary[key].max():g}, "
