@@ -343,10 +343,10 @@ def battery(lab: Lab, only: str | None) -> list[dict]:
         record("read-only cache, empty", "gl", lab.run_read_only(GL, c), c)
 
     for bad in ("+seed=3", "++pod.kk=3", "seed=3", "ident.n_snap=-5", "pod.dt=nan", "solver.mu0=0.45",
-                "ident.future_horizon=100000"):
+                "ident.past_horizon=100000", "ident=subspace ident.future_horizon=100000"):
         if case("bad") or case(bad):
             c = work / "caches" / f"bad-{len(rows)}"
-            o = lab.run(GL, c, [bad])
+            o = lab.run(GL, c, bad.split())
             simulated = c.exists() and any(c.rglob("snapshots.npy"))
             rows.append(dict(fault=f"bad input: {bad}", saw=o.saw() + ("; simulated first" if simulated else ""),
                              status=o.status if o.run_dir.exists() else "(no run dir)",

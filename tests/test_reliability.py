@@ -168,11 +168,13 @@ def test_truncated_snapshots_are_rebuilt(cache, clean, tmp_path):
     ("ident.n_snap=-5", "ident.n_snap"), ("ident.n_snap=0", "ident.n_snap"), ("ident.n_snap=12", "ident.n_snap"),
     ("pod.dt=nan", "pod.dt"), ("solver.dt=nan", "solver.dt"), ("solver.mu0=nan", "solver.mu0"),
     ("solver.mu0=0.45", "solver.mu0"), ("solver.sigma_w=0", "solver.sigma_w"),
-    ("ident.future_horizon=100000", "ident.n_snap"), ("validation.transient_window=inf", "validation.transient_window"),
+    ("ident=subspace ident.future_horizon=100000", "ident.n_snap"), ("ident.past_horizon=100000", "ident.past_horizon"),
+    ("ident.past_horizon=5", "ident.past_horizon"), ("pod.k=40 ident.n_snap=100", "ident.n_snap"),
+    ("validation.transient_window=inf", "validation.transient_window"),
 ])
 def test_bad_values_fail_before_any_simulation_naming_the_key(tmp_path, override, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")) as err:
-        run(tmp_path, tmp_path / "cache", [override])
+        run(tmp_path, tmp_path / "cache", override.split())
     assert "cannot convert" not in str(err.value)
     assert not (tmp_path / "cache").exists()  # nothing simulated
     assert not (tmp_path / "runs").exists()  # no run directory, no row
