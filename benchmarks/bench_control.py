@@ -63,11 +63,12 @@ def worker(args: argparse.Namespace) -> dict:
     from dynobs import pod as pod_mod
     from dynobs.control import closed_loop as cl
     from dynobs.control.window import restrict_window
-    from dynobs.pipeline_control import cached_run, get_actuator_response
+    from dynobs.pipeline import get_run
+    from dynobs.pipeline_control import get_actuator_response
 
     cfg, plan = _setup(args.grid)
     root = Path(cfg.data.cache_dir)
-    test = cached_run(cfg, "test", cfg.data.seed_test, plan.n_test, root)
+    test = get_run(cfg, "test", cfg.data.seed_test, plan.n_test, root, G=0.0)
     ir = get_actuator_response(cfg, root)
     win = restrict_window(test.grid, test.weights, cfg.control.window)
     ctrl = _controller(K_MODES, float(np.abs(test.s).max()))

@@ -80,24 +80,36 @@ def solver_key(cfg: RunConfig, seed: int, n_time: int) -> dict[str, Any]:
 def get_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
     """Learning and testing datasets, simulated once and cached (content-addressed, checked on
     every load), with the sensor noise of ``solver.sensor_noise`` added to s."""
+    G = sensor_noise_variance(cfg, cache_root) if cfg.solver.sensor_noise > 0 else 0.0
+    return (get_run(cfg, "learn", cfg.data.seed_learn, plan.n_learn, cache_root, G=G),
+            get_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root, G=G))
+
+
+def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path, *, G: float,
+            u: np.ndarray | None = None, extra_key: dict[str, Any] | None = None) -> Dataset:
+    """One simulated run (noise seed ``seed``; actuator signal ``u`` if given), cached by content.
+
+    The key is :func:`solver_key` plus ``extra_key`` (what produced ``u``), so runs without
+    an actuator are shared by every task. The sensor signals are checked for NaN/Inf on
+    every load, and white noise of variance ``G`` (Eq. 3.4a) is added to s from the
+    generator of (``solver.sensor_noise_seed``, ``seed``).
+    """
     solver = get_solver(cfg.solver.name)
-    out = []
-    for role, seed, n in (("learn", cfg.data.seed_learn, plan.n_learn), ("test", cfg.data.seed_test, plan.n_test)):
-        key = solver_key(cfg, seed, n)
-        what = f"{'learning' if role == 'learn' else 'testing'} dataset (data.seed_{role}={seed})"
+    key = {**solver_key(cfg, seed, n_time), **(extra_key or {})}
+    which = "learn" if role.startswith("learn") else "test"
+    what = (f"{'learning' if which == 'learn' else 'testing'} dataset (data.seed_{which}={seed})"
+            + ("" if u is None else " with the actuator excitation"))
 
-        def make(path: Path, seed=seed, n=n) -> None:
-            rng = np.random.default_rng(seed)
-            solver.simulate(cfg.solver, n_time=n, rng=rng, path=path, progress=cfg.progress)
+    def make(path: Path) -> None:
+        kw = {} if u is None else {"u": u}
+        solver.simulate(cfg.solver, n_time=n_time, rng=np.random.default_rng(seed), path=path,
+                        progress=cfg.progress, **kw)
 
-        ds = cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}", what=what)
-        _check_finite_once(ds, key=f"data ({role} run, seed {seed})")
-        out.append(ds)
-    if cfg.solver.sensor_noise > 0:
-        G = sensor_noise_variance(cfg, cache_root)
-        out = [add_sensor_noise(ds, G, np.random.default_rng([cfg.solver.sensor_noise_seed, seed]))
-               for ds, seed in zip(out, (cfg.data.seed_learn, cfg.data.seed_test))]
-    return out[0], out[1]
+    ds = cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}", what=what)
+    _check_finite_once(ds, key=f"data ({role} run, seed {seed})")
+    if G > 0:
+        ds = add_sensor_noise(ds, G, np.random.default_rng([cfg.solver.sensor_noise_seed, seed]))
+    return ds
 
 
 def noise_response(cfg: RunConfig, cache_root: Path) -> oracle_mod.NoiseResponse | None:

@@ -33,9 +33,9 @@ from .control.lqr import LQR, dare_residual, lqr_gain, weight_matrix
 from .control.model import ControlModel, control_model
 from .control.reference import exact_loop_spectral_radius, lqg_reference, reference_weight
 from .control.window import Window, restrict_window
-from .data import Dataset, cached_dataset, config_hash, save_npz_atomic
+from .data import Dataset, config_hash, save_npz_atomic
 from .paper import PAPER
-from .pipeline import POD_FORMAT, PODResult, StageTimer, add_sensor_noise, cached_pod, sensor_noise_variance, solver_key
+from .pipeline import POD_FORMAT, PODResult, StageTimer, cached_pod, get_run, sensor_noise_variance
 from .solver import get_solver
 from .solver.base import InputResponse
 from .validation import energy, fit_percent
@@ -89,36 +89,14 @@ def get_actuator_response(cfg: RunConfig, cache_root: Path) -> InputResponse:
     return solver.actuator_response(cfg.solver, cache_dir=cache_root / "datasets", progress=cfg.progress)
 
 
-def cached_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
-               u: np.ndarray | None = None) -> Dataset:
-    """A simulated run (noise seed ``seed``, actuator signal ``u`` if given), cached by content.
-
-    Without ``u`` the key is the observer task's (:func:`dynobs.pipeline.get_datasets`), so the
-    testing run is shared; with ``u`` the excitation config is added to the key.
-    """
-    solver = get_solver(cfg.solver.name)
-    key = solver_key(cfg, seed, n_time)
-    if u is not None:
-        key["excitation"] = dataclasses.asdict(cfg.control.excitation)
-
-    def make(path: Path) -> None:
-        kw = {} if u is None else {"u": u}
-        solver.simulate(cfg.solver, n_time=n_time, rng=np.random.default_rng(seed), path=path,
-                        progress=cfg.progress, **kw)
-
-    ds = cached_dataset(cache_root / "datasets", key, make, label=f"{cfg.solver.name}-{role}")
-    if cfg.solver.sensor_noise > 0:  # as for the observer task (Eq. 3.4a), from its own generator
-        G = sensor_noise_variance(cfg, cache_root)
-        ds = add_sensor_noise(ds, G, np.random.default_rng([cfg.solver.sensor_noise_seed, seed]))
-    return ds
-
-
 def get_control_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
     """The learning run driven by w and the excitation u (§6), and the open-loop testing run."""
     ex = cfg.control.excitation
     u = excitation_signal(ex, plan.n_learn, np.random.default_rng(ex.seed))
-    learn = cached_run(cfg, "learn-u", cfg.data.seed_learn, plan.n_learn, cache_root, u)
-    return learn, cached_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root)
+    G = sensor_noise_variance(cfg, cache_root) if cfg.solver.sensor_noise > 0 else 0.0
+    learn = get_run(cfg, "learn-u", cfg.data.seed_learn, plan.n_learn, cache_root, G=G, u=u,
+                    extra_key={"excitation": dataclasses.asdict(ex)})
+    return learn, get_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root, G=G)
 
 
 # ---- POD on the control window (§6: Omega_snap = (200, 700) x (0, 40)) ----------------------------------

@@ -26,7 +26,7 @@ import rerun.blueprint as rrb
 from .. import plot2d as P
 from ..rerun import RunRecording, time_quantum
 from .common import TRUE_STYLE, Identity, all_metrics_table, panels, pinned, playback_fps, series_view
-from .observer import Y_MAX, _field_2d
+from .observer import stack_fields
 
 if TYPE_CHECKING:
     from dynobs.compare.task import CompareResult
@@ -66,45 +66,13 @@ def _fields(rec: RunRecording, cfg: RunConfig, res: CompareResult) -> list[rrb.V
                               ("compare/fields_other", ["simulation"] + others, "the other estimators")):
         if len(names) < 2:
             continue
-        bounds = _stack(rec, cfg, res, root, names, vmax, label)
+        rows = [(n, n, TRUE_STYLE[1] if j == 0 else COLOURS[(j - 1) % len(COLOURS)]) for j, n in enumerate(names)]
+        bounds = stack_fields(rec, cfg, grid, root, rows, res.fields, vmax, label, height=14.0)
         for tt, _ in res.fields:
             views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label} at t = {tt:g} ({what}), one colour "
                                            f"scale ±{vmax:.3g}", visual_bounds=bounds,
                                            time_ranges=pinned(rec.timeline, int(rec.index(tt)[0]))))
     return views
-
-
-def _stack(rec: RunRecording, cfg: RunConfig, res: CompareResult, root: str, names: list[str], vmax: float,
-           label: str) -> rrb.VisualBounds2D:
-    """The fields of ``names`` under ``root``: stacked images (2-D) or curves on one axis (1-D)."""
-    grid = res.learn.grid
-    x = grid.coords["x"]
-    if len(grid.shape) == 1:
-        frame = P.Frame((float(x[0]), float(x[-1])), (-1.15 * vmax, 1.15 * vmax), width=100, height=40)
-        P.draw_axes(rec, f"{root}/axes", frame, x_label="x", y_label=label)
-        for j, name in enumerate(names):  # the legend, right of the axes
-            colour = TRUE_STYLE[1] if j == 0 else COLOURS[(j - 1) % len(COLOURS)]
-            P.draw_text(rec, f"{root}/axes/legend/{j}", frame, float(x[-1]) + 0.08 * (x[-1] - x[0]),
-                        (1.0 - 0.2 * j) * vmax, f"— {name}", colour=colour)
-            for tt, f in res.fields:
-                P.draw_curve(rec, f"{root}/{name}", frame, x, grid.to_fields(f[name])[0], colour=colour,
-                             t=tt, width=1.5 if j == 0 else 1.0)
-        return frame.bounds(right=30)
-    sx = max(1, int(cfg.tracking.field_stride[1]))
-    y_top = min(Y_MAX, float(grid.coords["y"].max()))
-    frames = [P.Frame((float(x[0]), float(x[-1])), (0.0, y_top), top=0.0, width=100, height=14)]
-    for _ in names[1:]:
-        frames.append(frames[-1].below(7))
-    last = frames[-1]
-    bar = P.Frame((-vmax, vmax), (0.0, 1.0), left=30, top=last.top + last.height + 11, width=40, height=2.0)
-    for j, (name, fr) in enumerate(zip(names, frames)):
-        P.draw_axes(rec, f"{root}/axes/{j}", fr, title=name, zero_line=False, grid=False,
-                    x_label="x" if j == len(names) - 1 else "", x_tick_labels=j == len(names) - 1,
-                    y_ticks=np.array([0.0, y_top]))
-        for tt, f in res.fields:
-            P.draw_image(rec, f"{root}/{name}", fr, _field_2d(grid, f[name], sx)[0], limits=(-vmax, vmax), t=tt)
-    P.draw_colour_bar(rec, f"{root}/colour_bar", bar, (-vmax, vmax), label=label)
-    return P.union_bounds(*frames, bar, bottom=6)
 
 
 def _q_study(rec: RunRecording, res: CompareResult) -> rrb.View | None:

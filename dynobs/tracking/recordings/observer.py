@@ -97,59 +97,62 @@ def _field_2d(grid, vec: np.ndarray, stride_x: int) -> tuple[np.ndarray, np.ndar
     return P.resample_rows(f, y, y_new)[:, ::stride_x], x[::stride_x]
 
 
+def stack_fields(rec: RunRecording, cfg: RunConfig, grid, root: str, rows, fields, vmax: float, label: str,
+                 *, height: float = 24.0) -> rrb.VisualBounds2D:
+    """Fields under ``root`` on one colour scale ±``vmax``; returns the bounds of the drawing.
+
+    ``rows`` is [(entity, title, colour), ...] and ``fields`` [(t, {entity: snapshot}), ...].
+    2-D fields: one image per panel, stacked top to bottom (y <= Y_MAX, stretched to
+    ``height``), titled, with one colour bar below. 1-D fields: one curve per panel on one
+    axis (the first wider), the legend beside the axes.
+    """
+    x = grid.coords["x"]
+    if len(grid.shape) == 1:
+        frame = P.Frame((float(x[0]), float(x[-1])), (-1.15 * vmax, 1.15 * vmax), width=100, height=40)
+        P.draw_axes(rec, f"{root}/axes", frame, x_label="x", y_label=label)
+        for j, (entity, title, colour) in enumerate(rows):
+            P.draw_text(rec, f"{root}/axes/legend/{j}", frame, float(x[-1]) + 0.08 * (x[-1] - x[0]),
+                        (1.0 - 0.2 * j) * vmax, f"— {title}", colour=colour)
+            for tt, f in fields:
+                P.draw_curve(rec, f"{root}/{entity}", frame, x, grid.to_fields(f[entity])[0], colour=colour,
+                             t=tt, width=1.5 if j == 0 else 1.0)
+        return frame.bounds(right=30)
+    sx = max(1, int(cfg.tracking.field_stride[1]))
+    y_top = min(Y_MAX, float(grid.coords["y"].max()))
+    frames = [P.Frame((float(x[0]), float(x[-1])), (0.0, y_top), width=100, height=height)]
+    for _ in rows[1:]:
+        frames.append(frames[-1].below(7))
+    last = frames[-1]
+    bar = P.Frame((-vmax, vmax), (0.0, 1.0), left=30, top=last.top + last.height + 13, width=40, height=2.5)
+    y_ticks = np.array([0.0, y_top / 2, y_top]) if height >= 20 else np.array([0.0, y_top])
+    for j, ((entity, title, _), fr) in enumerate(zip(rows, frames)):
+        end = j == len(rows) - 1
+        P.draw_axes(rec, f"{root}/axes/{j}", fr, x_label="x" if end else "", y_label="y" if j == 0 else "",
+                    title=title, zero_line=False, x_tick_labels=end, y_ticks=y_ticks, grid=False)
+        for tt, f in fields:
+            P.draw_image(rec, f"{root}/{entity}", fr, _field_2d(grid, f[entity], sx)[0], limits=(-vmax, vmax), t=tt)
+    P.draw_colour_bar(rec, f"{root}/colour_bar", bar, (-vmax, vmax), label=label)
+    return P.union_bounds(*frames, bar, bottom=6)
+
+
 def paired_fields(rec: RunRecording, cfg: RunConfig, grid, fields, label: str,
                   titles: tuple[str, str] = ("simulation", "observer, from s by (4.3), (4.2b)"),
                   root: str = "fields", names: tuple[str, str] = ("true", "estimated")) -> list[rrb.View]:
     """Per instant of ``fields`` [(t, upper, lower), ...], two fields on one colour scale (or one axis).
 
-    The colour scale is ±max|upper| over all instants, shown by one colour bar; 2-D fields
-    are shown for y <= Y_MAX, stretched; 1-D fields are curves against x on one axis
-    (upper black, lower red), logged as ``<root>/<names[0]>`` and ``<root>/<names[1]>``.
-    Returns one view per instant, named by it.
+    The colour scale is ±max|upper| over all instants (:func:`stack_fields`); the fields are
+    logged as ``<root>/<names[0]>`` and ``<root>/<names[1]>``. Returns one view per instant,
+    named by it.
     """
-    trues = [grid.to_fields(f[1])[0] for f in fields]
-    vmax = max(float(np.nanmax(np.abs(f))) for f in trues) or 1.0
-    views = []
-    if len(grid.shape) == 1:
-        x = grid.coords["x"]
-        frame = P.Frame((float(x[0]), float(x[-1])), (-1.15 * vmax, 1.15 * vmax), width=100, height=40)
-        P.draw_axes(rec, f"{root}/axes", frame, x_label="x", y_label=label)
-        for j, (title, colour) in enumerate(((titles[0], TRUE_STYLE[1]), (titles[1].split(",")[0], EST_STYLE[1]))):
-            P.draw_text(rec, f"{root}/axes/legend/{j}", frame, float(x[-1]) - 0.22 * (x[-1] - x[0]),
-                        (1.05 - 0.25 * j) * vmax, f"— {title}", colour=colour)
-        for tt, true, est in fields:
-            P.draw_curve(rec, f"{root}/{names[0]}", frame, x, grid.to_fields(true)[0], colour=TRUE_STYLE[1], t=tt)
-            P.draw_curve(rec, f"{root}/{names[1]}", frame, x, grid.to_fields(est)[0], colour=EST_STYLE[1],
-                         t=tt, width=1.0)
-        bounds = frame.bounds()
-        for tt, _, _ in fields:
-            views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label}(x) at t = {tt:g}: {titles[0]}, "
-                                           f"{titles[1].split(',')[0]}", visual_bounds=bounds,
-                                           time_ranges=pinned(rec.timeline, rec.index(tt)[0])))
-        return views
-    sx = max(1, int(cfg.tracking.field_stride[1]))
-    x = grid.coords["x"]
-    y_top = min(Y_MAX, float(grid.coords["y"].max()))
-    top = P.Frame((float(x[0]), float(x[-1])), (0.0, y_top), width=100, height=24)
-    bottom = top.below(7)
-    bar = P.Frame((-vmax, vmax), (0.0, 1.0), left=30, top=bottom.top + bottom.height + 13, width=40, height=2.5)
-    y_ticks = np.array([0.0, y_top / 2, y_top])
-    P.draw_axes(rec, f"{root}/axes/upper", top, y_label="y", title=titles[0], zero_line=False,
-                x_tick_labels=False, y_ticks=y_ticks, grid=False)
-    P.draw_axes(rec, f"{root}/axes/lower", bottom, x_label="x", title=titles[1],
-                zero_line=False, y_ticks=y_ticks, grid=False)
-    P.draw_colour_bar(rec, f"{root}/colour_bar", bar, (-vmax, vmax), label=label)
-    for tt, true, est in fields:
-        f_true, _ = _field_2d(grid, true, sx)
-        f_est, _ = _field_2d(grid, est, sx)
-        P.draw_image(rec, f"{root}/{names[0]}", top, f_true, limits=(-vmax, vmax), t=tt)
-        P.draw_image(rec, f"{root}/{names[1]}", bottom, f_est, limits=(-vmax, vmax), t=tt)
-    bounds = P.union_bounds(top, bottom, bar, bottom=6)
-    for tt, _, _ in fields:
-        views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label} at t = {tt:g}, y stretched; one colour "
-                                       f"scale ±{vmax:.3g}", visual_bounds=bounds,
-                                       time_ranges=pinned(rec.timeline, rec.index(tt)[0])))
-    return views
+    vmax = max(float(np.nanmax(np.abs(grid.to_fields(f[1])[0]))) for f in fields) or 1.0
+    one_d = len(grid.shape) == 1
+    short = titles[1].split(",")[0]
+    rows = [(names[0], titles[0], TRUE_STYLE[1]), (names[1], short if one_d else titles[1], EST_STYLE[1])]
+    bounds = stack_fields(rec, cfg, grid, root, rows, [(tt, {names[0]: a, names[1]: b}) for tt, a, b in fields],
+                          vmax, label)
+    what = f"(x) at t = {{}}: {titles[0]}, {short}" if one_d else f" at t = {{}}, y stretched; one colour scale ±{vmax:.3g}"
+    return [rrb.Spatial2DView(origin=f"/{root}", name=f"{label}" + what.format(f"{tt:g}"), visual_bounds=bounds,
+                              time_ranges=pinned(rec.timeline, rec.index(tt)[0])) for tt, _, _ in fields]
 
 
 def _fields(rec: RunRecording, cfg: RunConfig, res: ObserverResult) -> list[rrb.View]:
