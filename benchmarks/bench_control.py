@@ -63,8 +63,8 @@ def worker(args: argparse.Namespace) -> dict:
     from dynobs import pod as pod_mod
     from dynobs.control import closed_loop as cl
     from dynobs.control.window import restrict_window
-    from dynobs.pipeline import get_run
-    from dynobs.pipeline_control import get_actuator_response
+    from dynobs.stages import get_run
+    from dynobs.tasks.control import get_actuator_response
 
     cfg, plan = _setup(args.grid)
     root = Path(cfg.data.cache_dir)

@@ -7,7 +7,7 @@ address space (``RLIMIT_AS``, so that a method that asks for too much fails with
 * ``dynobs.pod.compute_pod`` (k = 90) on the float32 ``.npy`` memmap, as a
   ``(n_space, n_snap)`` transposed view (how ``Dataset.snapshots`` hands it over);
 * the same on the snapshot matrix already in RAM (float32), as
-  ``pipeline.get_pod`` does (it loads the selected snapshots first);
+  ``stages.get_pod`` does (it loads the selected snapshots first);
 * a plain numpy method-of-snapshots floor: the whole matrix in float64,
   K = X^T W X by one float64 GEMM, ``eigh``, modes X V Lambda^-1/2;
 * the economy SVD of W^1/2 X (numpy/LAPACK gesdd), the reference: it does not

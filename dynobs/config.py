@@ -5,7 +5,8 @@ ConfigStore by :func:`register_configs`), so a wrong type or an unknown key fail
 the config is composed, naming the key; :func:`check_known_keys` also catches keys
 added with ``+``/``++``. Each stage validates its own config; :func:`make_plan` checks
 the stages against each other and returns a frozen :class:`Plan` of sample counts and
-indices, before any simulation.
+indices, before any simulation. This module imports only the stages' config modules
+(and the source registry, for the solvers' schemas); nothing it imports imports it.
 """
 
 from __future__ import annotations
@@ -16,21 +17,59 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from .checks import require_finite
 from .compare.config import CompareConfig
-from .control import ControlConfig
+from .control.config import ControlConfig
 from .data.config import DataConfig
-from .galerkin.rom import GalerkinConfig
-from .ident import IdentConfig
+from .galerkin.config import GalerkinConfig
+from .ident.config import IdentConfig
 from .pod import PODConfig
-from .solver.base import REGISTRY, get_solver
+from .sources.base import REGISTRY, get_source
 from .stability.config import StabilityConfig, VerifyConfig
-from .tracking.config import TrackingConfig
 from .validation import ValidationConfig
 
-#: the tasks ``python -m dynobs.run task=...`` can run (see :data:`dynobs.run.TASKS`)
-TASK_NAMES = ("observer", "stability", "verify_solver", "control", "compare")
-#: the tasks that run on the observer's data and need a :class:`Plan`
-PLANNED_TASKS = ("observer", "control", "compare")
+
+@dataclass
+class TrackingConfig:
+    """``tracking.*``: what every run leaves behind.
+
+    Attributes
+    ----------
+    rerun : bool
+        Write ``run.rrd``.
+    fields : bool
+        Log fields and modes as images in the recording (sweeps switch it off).
+    field_stride : list of int
+        Subsampling (y, x) of logged 2-D fields.
+    n_mode_images : int
+        POD modes logged.
+    series_stride : int
+        Subsampling of logged time series.
+    results_table : str
+        Stem of the project-wide results table (``<stem>.jsonl`` / ``.parquet`` / ``.csv``).
+    figures : bool
+        PNG figures in the run directory.
+    """
+
+    rerun: bool = True
+    fields: bool = True
+    field_stride: list[int] = field(default_factory=lambda: [1, 2])
+    n_mode_images: int = 4
+    series_stride: int = 1
+    results_table: str = "outputs/results"
+    figures: bool = True
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the ``tracking.*`` key of an invalid value."""
+        require_finite(self, "tracking")
+        if len(self.field_stride) != 2 or min(self.field_stride) < 1:
+            raise ValueError(f"tracking.field_stride={list(self.field_stride)} must be two integers >= 1 (y, x)")
+        if self.n_mode_images < 0:
+            raise ValueError(f"tracking.n_mode_images={self.n_mode_images} must be >= 0")
+        if self.series_stride < 1:
+            raise ValueError(f"tracking.series_stride={self.series_stride} must be >= 1")
+        if not str(self.results_table).strip():
+            raise ValueError("tracking.results_table must be a path stem, got an empty string")
 
 
 @dataclass
@@ -49,7 +88,7 @@ class RunConfig:
     galerkin: GalerkinConfig = field(default_factory=GalerkinConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
-    task: str = "observer"  #: which task runs: observer | stability | verify_solver | control | compare
+    task: str = "observer"  #: which task runs (:data:`dynobs.tasks.TASKS`): observer | stability | verify_solver | control | compare
     progress: bool = True  #: progress bars on long work
 
 
@@ -60,7 +99,7 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
     for name in REGISTRY:
-        cs.store(group="schema/solver", name=name, node=get_solver(name).Config, package="solver")
+        cs.store(group="schema/solver", name=name, node=get_source(name).Config, package="solver")
 
 
 def _schema_fields(obj: Any) -> dict[str, Any] | None:
@@ -80,7 +119,7 @@ def check_known_keys(tree: dict[str, Any]) -> None:
     solver_name = (tree.get("solver") or {}).get("name")
     root = _schema_fields(RunConfig)
     if solver_name in REGISTRY:
-        root["solver"] = get_solver(solver_name).Config()
+        root["solver"] = get_source(solver_name).Config()
 
     def walk(node: dict[str, Any], schema: dict[str, Any], prefix: str) -> None:
         for key, value in node.items():
@@ -147,20 +186,12 @@ def _stride(dt_wanted: float, dt: float, key: str) -> int:
     return int(round(r))
 
 
-def validate_task(cfg: RunConfig) -> None:
-    """Check the task name and the configs every task reads."""
-    if cfg.task not in TASK_NAMES:
-        raise ValueError(f"task={cfg.task!r} is not one of {list(TASK_NAMES)}")
-    cfg.tracking.validate()
-
-
 def make_plan(cfg: RunConfig) -> Plan:
-    """Validate the stages of the observer task and check them against each other.
+    """Validate the stages of the tasks on the observer's data and check them against each other.
 
     Raises ``ValueError`` naming the key to change, before any long work.
     """
-    solver = get_solver(cfg.solver.name)
-    solver.validate(cfg.solver)
+    get_source(cfg.solver.name).validate(cfg.solver)
     for stage in (cfg.data, cfg.pod, cfg.ident, cfg.control):
         stage.validate()
     if cfg.control.method != "none" and cfg.task != "control":

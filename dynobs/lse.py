@@ -28,10 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def array_signal_names(n: int, x_start: float, x_end: float) -> list[str]:
-    """Signal names of the array of ``n`` equispaced sensors from x_start to x_end (Blasius solver)."""
-    return [f"lse{n}_{x_start:g}_{x_end:g}_{k:02d}" for k in range(n)]
+from .sources.base import array_signal_names
 
 
 #: the sensor layouts of §5.2 / Figure 15 of [1]: name -> (description, signals)

@@ -41,29 +41,7 @@ import numpy as np
 import scipy.fft as sfft
 import scipy.signal as ssig
 
-
-@dataclass(frozen=True)
-class NoiseResponse:
-    """Sampled responses to a unit pulse of each noise input, held over [0, dt).
-
-    Attributes
-    ----------
-    s : (n_w, K+1) ndarray
-        Response of the input sensor s, lag 0..K (lag 0 is zero: s(n) depends on w up to n-1).
-    snapshots : sequence of n_w arrays (K+1, n_space)
-        Responses of the snapshot vector (may be read-only memmaps).
-    W : float
-        Variance of each noise input.
-    """
-
-    s: np.ndarray
-    snapshots: tuple
-    W: float
-
-    @property
-    def sensor_variance(self) -> float:
-        """Stationary variance of the noise-free sensor, W sum_i sum_j h_s,i(j)^2."""
-        return float(self.W * np.sum(np.asarray(self.s, float) ** 2))
+from .sources.base import NoiseResponse  # noqa: F401  (re-exported: the oracle takes it)
 
 
 @dataclass(frozen=True)

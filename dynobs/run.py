@@ -3,7 +3,8 @@
 The only code that sees a DictConfig. It checks the composed config against the
 schema (unknown keys fail, whatever their prefix), turns it into the typed
 :class:`~dynobs.config.RunConfig`, plans the run (every config error surfaces here,
-as one line naming the key, before any work), runs the task of :data:`TASKS` and
+as one line naming the key, before any work), runs the task of
+:data:`dynobs.tasks.TASKS` and
 leaves in the run directory ``metrics.json`` (flat, with ``status``), ``row.json``
 (the keys that identify the run), the task's artefacts and ``.hydra/config.yaml``;
 the run's row is appended to the results table (``tracking.results_table``).
@@ -27,7 +28,6 @@ import sys
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,34 +35,6 @@ from typing import Any
 log = logging.getLogger("dynobs.run")
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-
-
-@dataclass(frozen=True)
-class Task:
-    """A task: the pipeline function that computes, and the artefact writer."""
-
-    run: Callable[..., Any]
-    artefacts: Callable[..., None]
-    plans: bool = False  #: the task takes a Plan (observer-like tasks)
-
-
-def _tasks() -> dict[str, Task]:
-    from . import pipeline as P
-    from . import pipeline_control as PC
-    from .compare.task import run_compare_task
-    from .tracking import artefacts as A
-
-    return {
-        "observer": Task(P.run_observer_task, A.write_observer_artefacts, plans=True),
-        "stability": Task(P.run_stability_task, A.write_stability_artefacts),
-        "verify_solver": Task(P.run_verify_task, A.write_verify_artefacts),
-        "control": Task(PC.run_control_task, A.write_control_artefacts, plans=True),
-        "compare": Task(run_compare_task, A.write_compare_artefacts, plans=True),
-    }
-
-
-#: filled on first use (the pipeline is imported lazily, so ``--help`` stays fast)
-TASKS: dict[str, Task] = {}
 
 
 class ConfigError(ValueError):
@@ -76,32 +48,26 @@ class Killed(BaseException):
 def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
     """Check and type the composed config: (RunConfig, plain dict, Plan or None).
 
-    Raises :class:`ConfigError` naming the key for anything that cannot run.
+    The one place where a run's configs are checked: the schema, NaN/Inf, the task's name,
+    then the plan of the stages (tasks on the observer's data) and the task's own
+    cross-checks (:data:`dynobs.tasks.TASKS`), each once. Raises :class:`ConfigError`
+    naming the key for anything that cannot run.
     """
     from omegaconf import OmegaConf
 
     from .checks import require_finite
-    from .config import PLANNED_TASKS, check_known_keys, make_plan, validate_task
+    from .config import check_known_keys, make_plan
+    from .tasks import get_task
 
     try:
         tree = OmegaConf.to_container(dcfg, resolve=True)
         check_known_keys(tree)
         require_finite(tree, "")  # before anything computes with a NaN
         cfg = OmegaConf.to_object(dcfg)
-        validate_task(cfg)
-        if cfg.task == "stability":
-            cfg.stability.validate()
-        elif cfg.task == "verify_solver":
-            cfg.verify.validate()
-        plan = make_plan(cfg) if cfg.task in PLANNED_TASKS else None
-        if cfg.task == "control":
-            from .pipeline_control import check_control
-
-            check_control(cfg, plan)
-        elif cfg.task == "compare":
-            from .compare.config import check_compare
-
-            check_compare(cfg, plan)
+        task = get_task(cfg.task)
+        cfg.tracking.validate()
+        plan = make_plan(cfg) if task.PLANNED else None
+        task.check(cfg, plan)
     except ConfigError:
         raise
     except (ValueError, TypeError, KeyError) as exc:
@@ -133,10 +99,11 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     """
     from .tracking.tables import json_value, process_start, run_row
 
+    from .tasks import get_task
+    from .tracking.artefacts import write_artefacts
+
     cfg, tree, plan = prepare(dcfg)
-    if not TASKS:
-        TASKS.update(_tasks())
-    task = TASKS[cfg.task]
+    task = get_task(cfg.task)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     from .data.cache import write_json_atomic
@@ -163,12 +130,12 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     except ValueError:  # not the main thread
         previous = None
     try:
-        result = task.run(cfg, plan) if task.plans else task.run(cfg)
+        result = task.run(cfg, plan)
         metrics = dict(result.metrics)
         metrics["status"] = metrics.get("status", "ok")
         metrics["error"] = metrics.get("error", "")
         log.info("writing the artefacts into %s", run_dir)
-        task.artefacts(cfg, result, run_dir)
+        write_artefacts(cfg, result, run_dir)
     except (Killed, KeyboardInterrupt) as exc:
         metrics = {**metrics, "status": "killed", "error": f"{type(exc).__name__} ({exc})" if str(exc) else type(exc).__name__}
         raise

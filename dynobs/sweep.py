@@ -66,6 +66,19 @@ class AggregateOnMultirunEnd(Callback):
         print(describe(sweep_dir, df), flush=True)
 
 
+class AggregateLSESweep(Callback):
+    """Hydra callback of ``+sweep=compare_lse`` (LSE layouts x delays, Figure 15 of [1]): the
+    aggregation above plus ``fig_lse_sweep.png`` (mean FIT_E against q, one line per layout)."""
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        from .tracking.artefacts import write_lse_sweep_artefacts
+
+        sweep_dir = Path(config.hydra.sweep.dir)
+        df, summary = aggregate(sweep_dir)
+        write_lse_sweep_artefacts(sweep_dir, summary)
+        print(describe(sweep_dir, df), flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dynobs.sweep", description=__doc__.split("\n\n")[0])
     ap.add_argument("sweep_dir", type=Path)

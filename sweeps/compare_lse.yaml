@@ -22,7 +22,7 @@ tracking:
 hydra:
   callbacks:
     aggregate:
-      _target_: dynobs.compare.sweep.AggregateLSESweep
+      _target_: dynobs.sweep.AggregateLSESweep
   sweeper:
     params:
       compare.estimators.lse.layout: s,c,d,e,f_caption,f_text

@@ -101,12 +101,12 @@ def test_ginzburg_landau_comparison_end_to_end(compose_cfg, tmp_path):
     # the same numbers as the observer task on the same data: the observer is the pipeline's
     from omegaconf import OmegaConf
 
-    from dynobs import pipeline as P
     from dynobs.config import make_plan
+    from dynobs.tasks import observer as T_obs
 
     ocfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={tmp_path / 'cache'}",
                                             "progress=false"]))
-    assert fit["observer"] == pytest.approx(P.run_observer_task(ocfg, make_plan(ocfg)).metrics["fit_energy"], abs=1e-9)
+    assert fit["observer"] == pytest.approx(T_obs.run(ocfg, make_plan(ocfg)).metrics["fit_energy"], abs=1e-9)
     # where the true system is known: the Galerkin-Kalman observer and the time-delay LSE reach the Kalman
     # filter's FIT, a static LSE from one upstream sensor cannot estimate the downstream field at all
     assert fit["galerkin"] > 95 and fit["lse_delay_s"] > 98 and fit["lse_s"] < 0
@@ -151,7 +151,7 @@ def test_multi_sensor_observer_reproduces_a_two_input_system_under_the_default_i
 
     import scipy.linalg as sla
 
-    from dynobs.compare.estimators import identify_multi_input
+    from dynobs.tasks.estimators import identify_multi_input
     from dynobs.ident import IdentConfig
 
     rng = np.random.default_rng(4)

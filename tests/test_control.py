@@ -20,7 +20,7 @@ from dynobs.control.window import restrict_window
 from dynobs.data import SnapshotGrid, load_dataset
 from dynobs.ident import identify_subspace
 from dynobs.solver import ginzburg_landau as gl
-from dynobs.solver.base import TrueSystem
+from dynobs.sources.base import TrueSystem
 
 
 def random_stable(n, n_u, n_y, seed, radius=(0.3, 0.95)):
@@ -211,7 +211,7 @@ def test_control_config_errors_name_the_key(key, value):
 
 def test_experiment_control_composes_for_both_flows(compose_cfg):
     from dynobs.config import make_plan
-    from dynobs.pipeline_control import check_control
+    from dynobs.tasks.control import check as check_control
 
     for overrides, k, window in ((["experiment=control"], 50, [200.0, 700.0]),
                                  (["experiment=control", "solver=ginzburg_landau"], 12, None),
@@ -341,7 +341,7 @@ def test_quick_grid_fast_closed_loop_equals_direct_stepping_over_2000_time_units
     from pathlib import Path
 
     from dynobs.config import make_plan
-    from dynobs.pipeline_control import run_control_task
+    from dynobs.tasks.control import run as run_control_task
     from dynobs.solver import blasius as bl
 
     cache = Path(__file__).resolve().parents[1] / "outputs" / "cache"

@@ -26,7 +26,7 @@ def gramian_modes(full: gal.FullSystem, A_d: np.ndarray, B_d: np.ndarray) -> np.
 
 @pytest.mark.parametrize("riccati", gal.RICCATI)
 def test_galerkin_kalman_on_the_true_modes_with_k_n_is_the_true_kalman_filter(riccati):
-    full, extra = gal.ginzburg_landau_system(GL_SMALL)
+    full, extra = gl.full_operator(GL_SMALL)
     true = extra["true"]
     Phi = gramian_modes(full, true.A, true.B_w)
     assert Phi.shape == (full.n, full.n)
@@ -80,8 +80,8 @@ def test_zero_order_hold_is_exact(n_sub):
 def test_impulse_response_pod_is_the_gramian_pod():
     """The POD of the sampled impulse response is the POD of the controllability Gramian (Barbagallo et al.)."""
     cfg = dataclasses.replace(GL_SMALL, dt=2.0)  # 750 snapshots
-    full, extra = gal.ginzburg_landau_system(cfg)
-    X = gal.ginzburg_landau_impulse(cfg, full, extra["A"], 1500.0)[:, 1:]  # decayed to 1e-11
+    full, extra = gl.full_operator(cfg)
+    X = gl.full_impulse(cfg, full, extra["A"], 1500.0)[:, 1:]  # decayed to 1e-11
     ip = gal.impulse_pod(full, X, 6)
     np.testing.assert_allclose(full.inner(ip.modes, ip.modes), np.eye(6), atol=1e-10)
     A_d = extra["true"].A
@@ -96,9 +96,9 @@ def test_impulse_response_pod_is_the_gramian_pod():
 
 
 def test_galerkin_model_converges_to_the_true_kalman_filter_with_k():
-    full, extra = gal.ginzburg_landau_system(GL_SMALL)
+    full, extra = gl.full_operator(GL_SMALL)
     true = extra["true"]
-    X = gal.ginzburg_landau_impulse(GL_SMALL, full, extra["A"], 200.0)[:, 1:]
+    X = gl.full_impulse(GL_SMALL, full, extra["A"], 200.0)[:, 1:]
     L_true = kalman_predictor(true.A, true.B_w, true.C_s, true.W, true.G)
     rng = np.random.default_rng(5)
     w = rng.standard_normal((true.B_w.shape[1], 3000))
@@ -119,12 +119,13 @@ def test_galerkin_model_converges_to_the_true_kalman_filter_with_k():
 
 def test_blasius_full_system_uses_the_solvers_maps(tmp_path):
     from dynobs.solver import blasius as bl
+    from dynobs.solver.blasius import full as bl_full
     from dynobs.solver.blasius.loops import impulse_response_state
     from dynobs.solver.blasius.run import impulse_response
 
     cfg = bl.Config(grid="tiny", impulse_cache="", impulse_time=200.0)
     system = bl.build_system(cfg)
-    full = gal.blasius_system(system)
+    full = bl_full.full_operator(system)
     rng = np.random.default_rng(2)
     psi = rng.standard_normal((system.n, 3))
     # the energy inner product is symmetric and positive, and the operator is M^-1 L

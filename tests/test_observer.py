@@ -5,7 +5,8 @@ import pytest
 import scipy.linalg as sla
 from omegaconf import OmegaConf
 
-from dynobs import pipeline as P
+from dynobs import stages as P
+from dynobs.tasks import observer as T_obs
 from dynobs.config import make_plan
 from dynobs.ident import StateSpace
 from dynobs.observer import build_observer, c_exact, c_least_squares, observer_from_model, run_observer
@@ -108,7 +109,7 @@ def _gl_cfg(cache, *extra):
 def gl_run(tmp_path_factory):
     """The observer task on GL (defaults)."""
     cfg = _gl_cfg(tmp_path_factory.mktemp("cache"))
-    return cfg, P.run_observer_task(cfg, make_plan(cfg))
+    return cfg, T_obs.run(cfg, make_plan(cfg))
 
 
 def test_c_tilde_by_least_squares_matches_its_definition(tmp_path):

@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from dynobs import pipeline as P
+from dynobs import stages as P
+from dynobs.tasks import observer as T_obs
 from dynobs.config import make_plan
 from dynobs.kalman import kalman_predictor, run_kalman_predictor
 from dynobs.oracle import wiener_predictor
@@ -81,7 +82,7 @@ def test_identified_observer_matches_the_kalman_filter(compose_cfg, gl_cache, se
     cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}",
                                            f"solver.sensor_noise={sensor_noise}", "progress=false"]))
     plan = make_plan(cfg)
-    res = P.run_observer_task(cfg, plan)
+    res = T_obs.run(cfg, plan)
     m = res.metrics
     fit_kalman = _kalman_fit(cfg, plan, res)
     print(f"G/var(s) = {sensor_noise}: FIT_E identified {m['fit_energy']:.2f}, oracle "
@@ -149,6 +150,6 @@ def test_an_oracle_that_cannot_be_computed_does_not_fail_the_run(compose_cfg, gl
 
     monkeypatch.setattr(oracle, "wiener_predictor", fails)
     cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}", "progress=false"]))
-    m = P.run_observer_task(cfg, make_plan(cfg)).metrics
+    m = T_obs.run(cfg, make_plan(cfg)).metrics
     assert m["status"] == "ok" and np.isfinite(m["fit_energy"])
     assert "fit_energy_oracle" not in m and "has not decayed" in m["oracle_error"]

@@ -264,7 +264,7 @@ def test_curves_keep_their_data_and_leave_the_frame_out(tmp_path: Path) -> None:
 @pytest.fixture(scope="module")
 def gl_result(tmp_path_factory):
     """One Ginzburg–Landau observer task (seconds), with fields at three instants."""
-    from dynobs.pipeline import run_observer_task
+    from dynobs.tasks.observer import run as run_observer_task
     from dynobs.run import prepare
     from tests.conftest import compose
 
@@ -346,7 +346,7 @@ def test_sweep_recording_draws_figure_10(tmp_path: Path) -> None:
 
 
 def test_stability_recording_draws_figures_2_and_3(tmp_path: Path) -> None:
-    from dynobs.pipeline import StabilityResult
+    from dynobs.tasks.stability import StabilityResult
     from dynobs.stability.blasius import run_stability_analysis
     from dynobs.stability.config import StabilityConfig
 

@@ -9,13 +9,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
 
-from ..lse import LAYOUTS, array_signal_names, layout_signals
-from ..solver.base import get_solver
-
-if TYPE_CHECKING:
-    from ..config import Plan, RunConfig
+from ..lse import LAYOUTS, layout_signals
 
 #: estimator kinds: the identified observer (§4), the Galerkin-Kalman observer (§3, §5.1), LSE (§5.2),
 #: and the Kalman filter of the true system where the solver provides it (an oracle)
@@ -123,63 +118,4 @@ class CompareConfig:
     q_study: QStudyConfig = field(default_factory=QStudyConfig)
 
 
-def available_signals(solver_cfg: Any) -> list[str] | None:
-    """The sensor signals a solver writes (None if unknown: checked when the data are read)."""
-    if solver_cfg.name == "blasius":
-        names = ["s", "cp"]
-        for a in solver_cfg.sensor_arrays:
-            names += array_signal_names(a.n, a.x_start, a.x_end)
-        return names
-    if solver_cfg.name == "ginzburg_landau":
-        return ["s", "cp"]
-    return None
-
-
-def _check_layout(layout: str, sensors: list[str], available: list[str] | None, key: str, solver: str) -> None:
-    names = layout_signals(layout, sensors, key=key)
-    missing = [nm for nm in names if available is not None and nm not in available]
-    if missing:
-        raise ValueError(f"{key}={layout!r} needs the signals {missing}, which solver={solver} does not write "
-                         f"(it writes {available}); choose another layout or add solver.sensor_arrays")
-
-
-def check_compare(cfg: RunConfig, plan: Plan) -> None:
-    """Validate ``compare.*`` and ``galerkin.*`` against each other, the solver and the plan.
-
-    Raises ``ValueError`` naming the key to change, before any work.
-    """
-    c = cfg.compare
-    cfg.galerkin.validate()
-    if not c.estimators:
-        raise ValueError("compare.estimators is empty; choose estimators, e.g. experiment=compare_estimators "
-                         "or estimator=[observer,lse_d]")
-    if c.primary is not None and c.primary not in c.estimators:
-        raise ValueError(f"compare.primary={c.primary!r} is not one of the estimators {list(c.estimators)}")
-    available = available_signals(cfg.solver)
-    k = cfg.pod.k
-    for name, e in c.estimators.items():
-        key = f"compare.estimators.{name}"
-        e.validate(key, k)
-        _check_layout(e.layout, e.sensors, available, f"{key}.layout", cfg.solver.name)
-        if e.kind == "galerkin_kalman" and cfg.solver.name not in ("blasius", "ginzburg_landau"):
-            raise ValueError(f"{key}.kind=galerkin_kalman needs the full operator; solver={cfg.solver.name} has none")
-        if e.kind == "true_kalman" and not hasattr(get_solver(cfg.solver.name), "true_system"):
-            raise ValueError(f"{key}.kind=true_kalman needs the true sampled system, which solver={cfg.solver.name} "
-                             "does not provide (the Ginzburg–Landau solver does)")
-    t_end = (plan.n_test - 1) * plan.dt
-    for t in c.field_at:
-        if not (math.isfinite(t) and plan.val_i0 * plan.dt <= t <= t_end):
-            raise ValueError(f"compare.field_at contains {t:g}, outside [validation.t_start, end of the testing run] = "
-                             f"[{plan.val_i0 * plan.dt:g}, {t_end:g}]; change compare.field_at")
-    qs = c.q_study
-    if bool(qs.layouts) != bool(qs.q):
-        raise ValueError("compare.q_study needs both layouts and q (or neither); "
-                         f"received layouts={list(qs.layouts)}, q={list(qs.q)}")
-    for layout in qs.layouts:
-        _check_layout(layout, [], available, "compare.q_study.layouts", cfg.solver.name)
-        for q in qs.q:
-            qs.estimator(layout, q).validate("compare.q_study", k)
-
-
-__all__ = ["KINDS", "LAYOUTS", "EstimatorConfig", "QStudyConfig", "CompareConfig", "available_signals",
-           "check_compare"]
+__all__ = ["KINDS", "LAYOUTS", "EstimatorConfig", "QStudyConfig", "CompareConfig"]

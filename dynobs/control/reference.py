@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from dynobs.kalman import kalman_predictor
-from dynobs.solver.base import TrueSystem
+from dynobs.sources.base import TrueSystem
 
 from .closed_loop import Controller
 from .lqr import LQR, lqr_gain

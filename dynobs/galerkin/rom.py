@@ -28,9 +28,7 @@ Barbagallo, Sipp & Schmid, J. Fluid Mech. 641 (2009).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
@@ -38,118 +36,12 @@ import scipy.linalg as sla
 from ..ident import spectral_radius
 from ..kalman import kalman_predictor
 from ..observer import run_observer
+from ..sources.base import FullSystem
 
-RICCATI = ("scipy", "control")
+from .config import RICCATI
+
 #: POD eigenvalues below this fraction of the first are numerically zero
 RANK_TOL = 1e-12
-
-
-@dataclass
-class GalerkinConfig:
-    """``galerkin.*``: the Galerkin-Kalman observer of §3 (Figure 13).
-
-    Attributes
-    ----------
-    k : int or None
-        POD modes of the model; None = ``pod.k``.
-    impulse_stride : int
-        Interval between the impulse-response snapshots used by the POD, in samples
-        of ``solver.dt`` (1 = every sample).
-    impulse_length : float or None
-        Time span of the impulse response used by the POD; None = all that is stored.
-    G : float or None
-        Sensor-noise variance assumed by the filter; None = the simulation's (``solver.sensor_noise`` times var(s))
-        (0 is regularised, see :func:`dynobs.kalman.kalman_predictor`).
-    riccati : str
-        ``scipy`` (:func:`scipy.linalg.solve_discrete_are`) or ``control`` (``control.dlqe``).
-    k_study : list of int
-        Stability and FIT of the model for each k (§3.3).
-    stride_study, length_study : list
-        FIT against the sampling of the impulse response (interval, length), at ``k``.
-    """
-
-    k: int | None = None
-    impulse_stride: int = 1
-    impulse_length: float | None = None
-    G: float | None = None
-    riccati: str = "scipy"
-    k_study: list[int] = field(default_factory=list)
-    stride_study: list[int] = field(default_factory=list)
-    length_study: list[float] = field(default_factory=list)
-
-    def validate(self) -> None:
-        """Raise ``ValueError`` naming the ``galerkin.*`` key of an invalid value."""
-        if self.k is not None and self.k < 1:
-            raise ValueError(f"galerkin.k={self.k} must be >= 1 (or null for pod.k)")
-        if self.impulse_stride < 1:
-            raise ValueError(f"galerkin.impulse_stride={self.impulse_stride} must be >= 1 sample")
-        if self.impulse_length is not None and not (math.isfinite(self.impulse_length) and self.impulse_length > 0):
-            raise ValueError(f"galerkin.impulse_length={self.impulse_length} must be > 0 (or null: all)")
-        if self.G is not None and not (math.isfinite(self.G) and self.G >= 0):
-            raise ValueError(f"galerkin.G={self.G} is a variance and must be >= 0 (or null: the simulation's)")
-        if self.riccati not in RICCATI:
-            raise ValueError(f"galerkin.riccati={self.riccati!r} is not one of {list(RICCATI)}")
-        if any(k < 1 for k in self.k_study):
-            raise ValueError(f"galerkin.k_study={list(self.k_study)} must hold integers >= 1")
-        if any(s < 1 for s in self.stride_study):
-            raise ValueError(f"galerkin.stride_study={list(self.stride_study)} must hold integers >= 1")
-        if any(not (math.isfinite(t) and t > 0) for t in self.length_study):
-            raise ValueError(f"galerkin.length_study={list(self.length_study)} must hold times > 0")
-
-
-@dataclass(frozen=True)
-class FullSystem:
-    """The full linear system dx/dt = A x + f w(t), s = C_s x + g, and its energy norm.
-
-    Attributes
-    ----------
-    n : int
-        State dimension.
-    apply_A : callable
-        ``apply_A(X)`` = A X for X of shape (n, m).
-    f : (n,) ndarray
-        Input vector of the noise w.
-    Q : (n_q, n) sparse matrix or ndarray
-        State -> velocity components at the quadrature nodes of the whole domain.
-    weights : (n_q,) ndarray
-        Quadrature weights: <a, b> = (Q a)^T diag(weights) (Q b) = int (u_a u_b + v_a v_b).
-    C_s : (1, n)
-        The input sensor s.
-    M_snap : (n_space, n)
-        State -> snapshot vector on the window of the data.
-    dt : float
-        Sampling interval.
-    n_sub : int
-        Noise sub-intervals per sampling interval (w held on each).
-    noise_var : float
-        Variance of the noise value held on one sub-interval.
-    G : float
-        Variance of the sensor noise of the simulation.
-    """
-
-    n: int
-    apply_A: Callable[[np.ndarray], np.ndarray]
-    f: np.ndarray
-    Q: object
-    weights: np.ndarray
-    C_s: object
-    M_snap: object
-    dt: float
-    n_sub: int
-    noise_var: float
-    G: float
-
-    def energy_apply(self, X: np.ndarray, chunk: int = 64) -> np.ndarray:
-        """H X with H = Q^T diag(weights) Q, the Gram operator of the energy inner product."""
-        X = np.asarray(X, dtype=float)
-        out = np.empty_like(X)
-        for j in range(0, X.shape[1], chunk):
-            out[:, j : j + chunk] = self.Q.T @ (self.weights[:, None] * (self.Q @ X[:, j : j + chunk]))
-        return out
-
-    def inner(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Matrix of energy inner products <A_i, B_j>, A (n, a), B (n, b) -> (a, b)."""
-        return np.asarray(A, dtype=float).T @ self.energy_apply(B)
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,12 @@
-"""Noise-amplifier solvers (§2 of [1]), registered by name (the ``solver.name`` config key).
+"""The built-in noise-amplifier solvers (§2 of [1]), sources of :mod:`dynobs.sources`.
 
-``base``             the :class:`~dynobs.solver.base.Solver` interface and the registry
 ``spectral``         Chebyshev collocation and quadrature
 ``baseflow``         the Blasius similarity solution
 ``blasius``          linearised Navier--Stokes of the boundary layer (the paper's flow)
 ``ginzburg_landau``  the linearised Ginzburg--Landau amplifier (a built-in flow in small)
 
-Solver modules are imported on first use (:func:`get_solver`).
+Each is registered in :data:`dynobs.sources.REGISTRY` and declares its capabilities there;
+solver modules are imported on first use (:func:`get_solver`).
 
 References
 ----------
@@ -15,6 +15,7 @@ References
 
 from __future__ import annotations
 
-from .base import REGISTRY, Solver, TrueSystem, get_solver
+from ..sources.base import REGISTRY, TrueSystem
+from ..sources.base import get_source as get_solver
 
-__all__ = ["REGISTRY", "Solver", "TrueSystem", "get_solver"]
+__all__ = ["REGISTRY", "TrueSystem", "get_solver"]

@@ -35,12 +35,18 @@ from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from ..checks import require_finite
 from ..data import DatasetWriter, SnapshotGrid
-from ..oracle import NoiseResponse
-from .base import InputResponse, TrueSystem
+from ..sources.base import FullSystem, InputResponse, NoiseResponse, TrueSystem
 from .spectral import chebyshev, trapezoid_weights
+
+
+#: what the Ginzburg–Landau amplifier provides (:mod:`dynobs.sources.base`): everything, its exact system included
+capabilities = frozenset({"simulate", "noise_response", "actuator", "closed_loop", "true_system", "full_state"})
+#: not the flow of [1]: no published numbers to compare with
+paper_flow = False
 
 
 @dataclass
@@ -74,6 +80,16 @@ class Config:
 def input_sensor_x(cfg: Config) -> float:
     """Position of the input sensor s."""
     return float(cfg.x_s)
+
+
+def signal_names(cfg: Config) -> list[str]:
+    """The sensor signals of a dataset: s and cp."""
+    return ["s", "cp"]
+
+
+def snapshot_x_range(cfg: Config) -> tuple[float, float]:
+    """Streamwise extent of the snapshot window (``solver.window``)."""
+    return float(cfg.window[0]), float(cfg.window[1])
 
 
 def validate(cfg: Config) -> None:
@@ -428,3 +444,49 @@ def simulate_closed_loop(cfg: Config, controller, *, n_time: int, rng: np.random
         u[n] = float(controller(n, hist))
         x = sys.A @ x + forcing[:, n] + b_u * u[n]
     return {"t": t, "s": s, "cp": cp, "u": u, "energy": snaps**2 @ weights, "snapshots": snaps}
+
+
+# ---- the full state (capability ``full_state``: the Galerkin model of §3 of [1]) ----------------------------
+
+
+def full_operator(cfg: Config) -> tuple[FullSystem, dict]:
+    """The Ginzburg–Landau operator as a :class:`~dynobs.sources.base.FullSystem` (the Galerkin model of §3).
+
+    Returns the system and ``{"A": real operator (n, n), "true": TrueSystem}``.
+    """
+    op = build_operator(cfg)
+    ts = true_system(cfg)
+    n = op.x.size
+    A = np.block([[op.A.real, -op.A.imag], [op.A.imag, op.A.real]])  # acting on (Re q, Im q)
+    f = np.concatenate([np.exp(-(((op.x - cfg.x_w) / cfg.sigma_w) ** 2)), np.zeros(n)])
+    h = cfg.dt / cfg.n_sub
+    full = FullSystem(
+        n=2 * n, apply_A=lambda X: A @ X, f=f, Q=sp.identity(2 * n, format="csr"),
+        weights=np.concatenate([op.weights, op.weights]), C_s=ts.C_s, M_snap=ts.M_snap,
+        dt=float(cfg.dt), n_sub=int(cfg.n_sub), noise_var=float(cfg.W) / h, G=float(ts.G),
+    )
+    return full, {"A": A, "true": ts}
+
+
+def full_impulse(cfg: Config, full: FullSystem, A: np.ndarray, length: float) -> np.ndarray:
+    """Exact sampled response to a unit w held on [0, dt): h(0) = 0,
+    h(1) = int_0^dt exp(A tau) dtau f, h(k+1) = exp(A dt) h(k); returns (n, K+1)."""
+    K = int(round(length / cfg.dt))
+    n = full.n
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n], aug[:n, n] = A * cfg.dt, full.f * cfg.dt
+    E = sla.expm(aug)
+    X = np.zeros((n, K + 1))
+    X[:, 1] = E[:n, n]
+    for k in range(2, K + 1):
+        X[:, k] = E[:n, :n] @ X[:, k - 1]
+    return X
+
+
+def full_system(cfg: Config, *, cache_dir: Path | None = None, progress: bool = False,
+                length: float | None = None) -> tuple[FullSystem, np.ndarray, dict]:
+    """The full system and its impulse response of w over the whole domain, (n, K+1), ``length``
+    time units long (default 200 dt); the extras hold ``"A"`` and the ``"true"`` system.
+    ``cache_dir`` and ``progress`` are accepted for the source interface (nothing is cached)."""
+    full, extra = full_operator(cfg)
+    return full, full_impulse(cfg, full, extra["A"], 200 * cfg.dt if length is None else length), extra

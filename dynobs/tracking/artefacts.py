@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dynobs.data.cache import write_json_atomic
+from dynobs.sources import get_source
 
 from . import figures as F
 from . import recordings
@@ -19,7 +20,9 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from dynobs.config import RunConfig
-    from dynobs.pipeline import ObserverResult, StabilityResult, VerifyResult
+    from dynobs.tasks.observer import ObserverResult
+    from dynobs.tasks.stability import StabilityResult
+    from dynobs.tasks.verify import VerifyResult
 
 log = logging.getLogger(__name__)
 
@@ -44,9 +47,7 @@ def write_observer_artefacts(cfg: RunConfig, res: ObserverResult, run_dir: Path)
                                   [f[2] for f in res.fields]), run_dir / "fig09_fields.png")
         se = res.sensor_error
         F.save(fo.fig11_sensor_error(se.modes, se.lstsq, se.exact), run_dir / "fig11_sensor_error.png")
-        from dynobs.solver import get_solver
-
-        x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
+        x_s = get_source(cfg.solver.name).input_sensor_x(cfg.solver)
         F.save(fo.fig12_mode_energy(learn.grid, pr.pod.weights, pr.pod.modes, [1, 10, 22, 24], x_s),
                run_dir / "fig12_mode_energy.png")
     if cfg.tracking.rerun:
@@ -267,3 +268,17 @@ def write_lse_sweep_artefacts(sweep_dir: Path, summary: pd.DataFrame) -> None:
 
 
 __all__ += ["write_compare_artefacts", "write_lse_sweep_artefacts"]
+
+
+#: task name -> the writer of its artefacts
+WRITERS = {"observer": write_observer_artefacts, "stability": write_stability_artefacts,
+           "verify_solver": write_verify_artefacts, "control": write_control_artefacts,
+           "compare": write_compare_artefacts}
+
+
+def write_artefacts(cfg: RunConfig, result, run_dir: Path) -> None:
+    """The artefacts of ``result``, a result of the task ``cfg.task``, into ``run_dir``."""
+    WRITERS[cfg.task](cfg, result, run_dir)
+
+
+__all__ += ["WRITERS", "write_artefacts"]

@@ -28,6 +28,7 @@ import pandas as pd
 
 from dynobs.data.cache import write_text_atomic
 from dynobs.paper import PAPER, Published
+from dynobs.sources import REGISTRY, get_source
 
 #: the report's rows in order, and the command that computes each
 ROWS: tuple[tuple[str, str], ...] = (
@@ -99,11 +100,11 @@ def write_report(path: Path | str, numbers: Numbers, *, title: str, solver_name:
                  figures: list[Path] | None = None, notes: list[str] | None = None) -> Path:
     """Write ``report.md`` at ``path`` (atomically) from ``numbers``: key -> (ours, source).
 
-    Only the boundary layer (``solver_name="blasius"``) is compared with the paper; for
-    another flow the paper column is left empty.
+    Only the flow of the paper (a source whose ``paper_flow`` is true: the boundary layer) is
+    compared with the paper; for another flow the paper column is left empty.
     """
     path = Path(path)
-    paper_flow = solver_name == "blasius"
+    paper_flow = solver_name in REGISTRY and get_source(solver_name).paper_flow
     lines = [
         f"# dynobs report: {title}",
         "",

@@ -32,14 +32,21 @@ References
     capture and control perturbation energy in noise amplifiers".
 """
 
-from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, validate
+from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, signal_names, snapshot_x_range, validate
 from .operators import BlasiusSystem, build_system
 from .loops import actuator_response, impulse_response_state, simulate_closed_loop
+from .full import full_system
 from .run import ImpulseResponse, draw_noise, impulse_response, noise_response, simulate
 from .stepper import BlockTridiagLU, CrankNicolson
 
+#: what the boundary layer provides (:mod:`dynobs.sources.base`); its exact sampled system is too large to form
+capabilities = frozenset({"simulate", "noise_response", "actuator", "closed_loop", "full_state"})
+#: the flow of [1]: its runs are compared with the published numbers
+paper_flow = True
+
 __all__ = [
-    "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "BlasiusSystem", "build_system",
+    "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "signal_names", "snapshot_x_range",
+    "capabilities", "paper_flow", "full_system", "BlasiusSystem", "build_system",
     "ImpulseResponse", "actuator_response", "draw_noise", "impulse_response", "noise_response", "simulate",
     "simulate_closed_loop", "impulse_response_state",
     "BlockTridiagLU", "CrankNicolson",

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from dynobs.checks import require_finite
+from dynobs.sources.base import array_signal_names
 
 #: Grid presets. ``dx``: streamwise step (6th-order central differences);
 #: ``ny``: Chebyshev--Gauss--Lobatto points in y (mapped, half below y_half);
@@ -244,6 +245,19 @@ def resolve_grid(cfg: Config) -> GridParams:
 def input_sensor_x(cfg: Config) -> float:
     """Position of the input sensor s (upstream edge of its wall strip)."""
     return float(cfg.sensor_s.x)
+
+
+def signal_names(cfg: Config) -> list[str]:
+    """The sensor signals of a dataset: s, cp and the LSE arrays of ``solver.sensor_arrays``."""
+    names = ["s", "cp"]
+    for a in cfg.sensor_arrays:
+        names += array_signal_names(a.n, a.x_start, a.x_end)
+    return names
+
+
+def snapshot_x_range(cfg: Config) -> tuple[float, float]:
+    """Streamwise extent of the snapshot window (``solver.snapshot``)."""
+    return float(cfg.snapshot.x_min), float(cfg.snapshot.x_max)
 
 
 def validate(cfg: Config) -> None:

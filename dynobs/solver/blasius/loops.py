@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from dynobs.data import DatasetWriter, cached_entry, config_hash, publish, write_json_atomic
 from dynobs.progress import progress as progress_bar
-from dynobs.solver.base import InputResponse
+from dynobs.sources.base import InputResponse
 
 from .config import Config, validate
 from .operators import BlasiusSystem, build_system

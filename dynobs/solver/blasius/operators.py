@@ -161,17 +161,23 @@ class BlasiusSystem:
     @cached_property
     def M_snap(self) -> sp.csr_matrix:
         """Map from the state psi to the snapshot vector, sparse (n_space, n)."""
-        return self._snapshot_matrix_structured()
+        return self.velocity_map(self._snap_cols, self._snap_rows_y)
 
-    def _snapshot_matrix_structured(self) -> sp.csr_matrix:
-        ny_w, nx_w = self.snap_grid.shape
+    def velocity_map(self, cols: NDArray, rows_y: NDArray) -> sp.csr_matrix:
+        """Map from psi to (u, v) at the unknown columns ``cols`` and the Chebyshev points ``rows_y``.
+
+        The vector is laid out as a snapshot: u then v, each (len(rows_y), len(cols)) in C
+        order; u = psi_y, v = -psi_x (6th-order differences in x). Sparse
+        (2 len(rows_y) len(cols), n). ``M_snap`` is this map on the snapshot window.
+        """
+        ny_w, nx_w = len(rows_y), len(cols)
         ny = self.n_y
-        Uy = self.wn.U1[self._snap_rows_y]  # (ny_w, ny)
-        Ey = self.wn.E[self._snap_rows_y]
+        Uy = self.wn.U1[rows_y]  # (ny_w, ny)
+        Ey = self.wn.E[rows_y]
         d1 = central_stencils()["d1"] / self.grid.dx
         rows, colsi, vals = [], [], []
         jj, kk = np.meshgrid(np.arange(ny_w), np.arange(ny), indexing="ij")
-        for ix, c in enumerate(self._snap_cols):
+        for ix, c in enumerate(cols):
             r = jj * nx_w + ix
             rows.append(r.ravel()); colsi.append((c * ny + kk).ravel()); vals.append(Uy.ravel())
             for o in range(9):
@@ -181,7 +187,7 @@ class BlasiusSystem:
                 rows.append((ny_w * nx_w + r).ravel()); colsi.append((cc * ny + kk).ravel())
                 vals.append((-d1[o] * Ey).ravel())
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(colsi))),
-                             shape=(self.snap_grid.n_space, self.n))
+                             shape=(2 * ny_w * nx_w, self.n))
 
     def apply_M(self, psi: NDArray) -> NDArray:
         """M @ psi for ``psi`` of shape (n,) or (n, k), by the Kronecker structure."""

@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 
 from dynobs.data import DatasetWriter, cached_entry, config_hash, publish, save_npz_atomic, write_json_atomic
 from dynobs.progress import progress as progress_bar
+from dynobs.sources.base import NoiseResponse
 
 from .config import Config, config_dict, resolve_grid, validate
 from .operators import BlasiusSystem, build_system
@@ -113,11 +114,9 @@ def noise_response(cfg: Config, *, data_dir: Path | str, progress: bool = False)
 
     Returns
     -------
-    dynobs.oracle.NoiseResponse
+    dynobs.sources.base.NoiseResponse
         One noise input: s (1, K+1), snapshots ((K+1, n_space),), W.
     """
-    from dynobs.oracle import NoiseResponse
-
     validate(cfg)
     cache = _impulse_cache_dir(cfg, Path(data_dir) / "dataset")
     name = f"blasius-impulse-w-{config_hash(system_key(cfg))}"

@@ -29,7 +29,7 @@ from .common import TRUE_STYLE, Identity, all_metrics_table, panels, pinned, pla
 from .observer import stack_fields
 
 if TYPE_CHECKING:
-    from dynobs.compare.task import CompareResult
+    from dynobs.tasks.compare import CompareResult
     from dynobs.config import RunConfig
 
 COLOURS = ((215, 40, 40), (40, 90, 220), (30, 150, 60), (150, 60, 180), (230, 140, 20), (0, 160, 170),

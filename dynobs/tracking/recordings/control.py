@@ -29,7 +29,7 @@ from .observer import paired_fields
 
 if TYPE_CHECKING:
     from dynobs.config import RunConfig
-    from dynobs.pipeline_control import ControlResult
+    from dynobs.tasks.control import ControlResult
 
 OPEN_STYLE = ("uncontrolled", (215, 40, 40))
 CLOSED_STYLE = ("controlled", (25, 25, 25))
@@ -45,9 +45,9 @@ def _numbers(res: ControlResult) -> str:
     m = res.metrics
     rows = [("energy reduction, %", m.get("energy_reduction")), ("c_p r.m.s. reduction, %", m.get("cp_rms_reduction")),
             ("u r.m.s.", m.get("u_rms")), ("ρ closed loop", m.get("rho_closed_loop")),
-            ("FIT E, identification (both inputs), %", m.get("fit_energy_control_model")),
-            ("true-system LQG: energy reduction, %", m.get("energy_reduction_reference")),
-            ("true-system LQG: c_p reduction, %", m.get("cp_rms_reduction_reference"))]
+            ("FIT E, identification (both inputs), %", m.get("fit_energy_both")),
+            ("true-system LQG: energy reduction, %", m.get("ref_energy_reduction")),
+            ("true-system LQG: c_p reduction, %", m.get("ref_cp_rms_reduction"))]
     return metrics_table([r for r in rows if r[1] is not None], header=("closed loop", ""))
 
 

@@ -36,7 +36,7 @@ from .common import (EST_STYLE, TRUE_STYLE, Identity, all_metrics_table, metrics
 
 if TYPE_CHECKING:
     from dynobs.config import RunConfig
-    from dynobs.pipeline import ObserverResult
+    from dynobs.tasks.observer import ObserverResult
 
 Y_MAX = 10.0  #: wall-normal extent of the 2-D fields shown (the TS waves live below y ~ 10)
 STRETCH_ROWS = 48  #: rows of a 2-D field after resampling onto a uniform y grid in [0, Y_MAX]

@@ -32,7 +32,8 @@ from ..rerun import RunRecording, time_quantum
 from .common import Identity, all_metrics_table, fmt, panels, playback_fps, series_view
 
 if TYPE_CHECKING:
-    from dynobs.pipeline import StabilityResult, VerifyResult
+    from dynobs.tasks.stability import StabilityResult
+    from dynobs.tasks.verify import VerifyResult
 
 
 def _open(path: Path, ident: Identity, q: float = 1.0) -> RunRecording:

@@ -1,13 +1,14 @@
-"""The tasks of [1] in paper order: the one place where the stages meet.
+"""What every task shares, in paper order: runs, POD, identification, the oracle, timing.
 
-observer (§4):  data (cached; sensor noise added) -> POD (§4.2, cached) -> identification
-                on a learning section (§4.4, App. A) -> observer (§4.3) -> validation on
-                the testing run (§4.5), beside the Wiener oracle -> diagnostics (§4.6)
-stability (§2.2), verify_solver (§2): local theory, and the solver against it.
+data (§2):    one run of a source (simulated once and cached by content, checked for NaN;
+              sensor noise of Eq. 3.4a added to s on loading)
+POD (§4.2):   the basis of the learning run's snapshots, on the whole snapshot window or on
+              a part of it (§6), and the coefficients of both runs (4.2a), cached
+ident (§4.4): the observer (4.3) identified from s to Y on the learning section
+oracle:       the causal Wiener predictor from s on the testing run (a reference)
 
-Each task takes the typed run config and returns a frozen result; artefacts (figures,
-recordings, report) are made from results by :mod:`dynobs.tracking.artefacts`, so this
-module imports neither matplotlib nor rerun.
+The tasks (:mod:`dynobs.tasks`) call these downward; nothing here knows which task runs,
+and nothing here imports matplotlib or rerun.
 
 References
 ----------
@@ -20,9 +21,9 @@ import dataclasses
 import logging
 import shutil
 import time
-from contextlib import contextmanager
-from dataclasses import dataclass, field
 from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,11 +34,11 @@ from . import observer as obs
 from . import oracle as oracle_mod
 from . import pod as pod_mod
 from . import validation as val
-from .config import Plan, RunConfig, make_plan
+from .config import Plan, RunConfig
+from .control.window import Window
 from .data import Dataset, cached_dataset, cached_entry, config_hash, publish, write_json_atomic
-from .paper import PAPER, STABILITY_KEYS
 from .progress import progress
-from .solver import get_solver
+from .sources import NoiseResponse, get_source, provides, require
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +95,7 @@ def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
     every load, and white noise of variance ``G`` (Eq. 3.4a) is added to s from the
     generator of (``solver.sensor_noise_seed``, ``seed``).
     """
-    solver = get_solver(cfg.solver.name)
+    solver = require(cfg.solver.name, "simulate", "a run of the data")
     key = {**solver_key(cfg, seed, n_time), **(extra_key or {})}
     which = "learn" if role.startswith("learn") else "test"
     what = (f"{'learning' if which == 'learn' else 'testing'} dataset (data.seed_{which}={seed})"
@@ -112,21 +113,18 @@ def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
     return ds
 
 
-def noise_response(cfg: RunConfig, cache_root: Path) -> oracle_mod.NoiseResponse | None:
-    """The solver's responses to its noise inputs (``noise_response``), or None if it has none."""
-    solver = get_solver(cfg.solver.name)
-    if not hasattr(solver, "noise_response"):
+def noise_response(cfg: RunConfig, cache_root: Path) -> NoiseResponse | None:
+    """The source's responses to its noise inputs (capability ``noise_response``), or None without it."""
+    if not provides(cfg.solver.name, "noise_response"):
         return None
-    return solver.noise_response(cfg.solver, data_dir=cache_root / "datasets", progress=cfg.progress)
+    return get_source(cfg.solver.name).noise_response(cfg.solver, data_dir=cache_root / "datasets",
+                                                      progress=cfg.progress)
 
 
 def sensor_noise_variance(cfg: RunConfig, cache_root: Path) -> float:
     """G of Eq. (3.4a): ``solver.sensor_noise`` times the stationary variance of the noise-free s."""
-    resp = noise_response(cfg, cache_root)
-    if resp is None:
-        raise ValueError(f"solver.sensor_noise={cfg.solver.sensor_noise} needs var(s), but solver "
-                         f"{cfg.solver.name!r} provides no noise_response; set solver.sensor_noise=0")
-    return cfg.solver.sensor_noise * resp.sensor_variance
+    require(cfg.solver.name, "noise_response", f"solver.sensor_noise={cfg.solver.sensor_noise} (G / var(s))")
+    return cfg.solver.sensor_noise * noise_response(cfg, cache_root).sensor_variance
 
 
 def add_sensor_noise(ds: Dataset, G: float, rng: np.random.Generator) -> Dataset:
@@ -147,6 +145,8 @@ def _check_finite_once(ds: Dataset, *, key: str) -> None:
 # ---- POD (§4.2) ---------------------------------------------------------------------------------
 
 POD_FORMAT = 2  #: 2: keyed by the content ids of the datasets, sealed with its own
+#: a cached basis keeps at least this many modes, so that jobs varying only k, N_snap or the section share it
+POD_KEEP_MODES = 100
 
 
 @dataclass(frozen=True)
@@ -161,30 +161,58 @@ class PODResult:
         return PODResult(self.pod.truncate(k), self.Y_learn[:k], self.Y_test[:k])
 
 
-def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_root: Path) -> PODResult:
-    """POD basis and coefficients, cached per (content of both datasets, POD settings) with up to
-    max(pod.k, 100) modes so that jobs varying only k, N_snap or the section reuse them.
+class _Restricted:
+    """(n_keep, n_time) view of a time-major snapshot array restricted to a window (for pod.project)."""
+
+    def __init__(self, data, mask: np.ndarray) -> None:
+        self.data, self.mask = data, mask
+        self.shape = (int(mask.sum()), data.shape[0])
+        self.ndim = 2
+
+    def __getitem__(self, key):
+        _, cols = key
+        return np.asarray(self.data[cols])[:, self.mask].T
+
+
+def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_root: Path,
+            window: Window | None = None, window_range: list[float] | None = None) -> PODResult:
+    """POD basis and coefficients (Eq. 4.2a) of the learning run's snapshots, on the whole snapshot
+    window or on ``window`` (the part of it given by ``window_range``, §6), cached per (content of
+    both datasets, POD settings[, window]) with up to max(pod.k, :data:`POD_KEEP_MODES`) modes so
+    that jobs varying only k, N_snap or the section reuse them.
 
     The entry is keyed by the content ids of the datasets it was computed from, not by
     their names, so a dataset that is re-simulated with other content gets a new POD.
     """
     p = cfg.pod
-    n_keep = min(max(p.k, 100), p.n_snap_pod)
+    n_keep = min(max(p.k, POD_KEEP_MODES), p.n_snap_pod)
+    idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
 
     def compute() -> PODResult:
-        idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
-        X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
-        with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
-            basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, n_keep=n_keep, progress=bar.update)
+        if window is None:
+            X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
+            with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
+                basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, n_keep=n_keep,
+                                            progress=bar.update)
+            del X
+            return PODResult(basis, pod_mod.project(basis, learn.snapshots),  # Eq. (4.2a)
+                             pod_mod.project(basis, test.snapshots))
+        X = window.restrict(np.asarray(learn.snapshot_data[idx])).T  # (n_keep, n_snap_pod)
+        basis = pod_mod.compute_pod(X, window.weights, p.k, chunk=p.chunk, n_keep=n_keep)
         del X
-        return PODResult(basis, pod_mod.project(basis, learn.snapshots),  # Eq. (4.2a)
-                         pod_mod.project(basis, test.snapshots))
+        return PODResult(basis, pod_mod.project(basis, _Restricted(learn.snapshot_data, window.mask)),  # Eq. (4.2a)
+                         pod_mod.project(basis, _Restricted(test.snapshot_data, window.mask)))
 
     if learn.content_id is None or test.content_id is None:  # datasets not from a store: nothing to key by
         return compute().truncate(p.k)
-    key = {"learn": learn.content_id, "test": test.content_id, "n_snap_pod": p.n_snap_pod, "dt": p.dt,
-           "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT}
-    return cached_pod(cache_root / "pod" / f"pod-{config_hash(key)}", key, compute, learn.weights, p.k)
+    key = {"learn": learn.content_id, "test": test.content_id}
+    if window is not None:
+        key["window"] = [int(i) for i in window.mask.nonzero()[0][[0, -1]]]
+        key["control_window"] = None if window_range is None else list(window_range)
+    key.update({"n_snap_pod": p.n_snap_pod, "dt": p.dt, "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT})
+    name = "pod" if window is None else "pod-control"
+    weights = learn.weights if window is None else window.weights
+    return cached_pod(cache_root / "pod" / f"{name}-{config_hash(key)}", key, compute, weights, p.k)
 
 
 def cached_pod(path: Path, key: dict, compute: Callable[[], PODResult], weights: np.ndarray, k: int) -> PODResult:
@@ -223,40 +251,7 @@ def cached_pod(path: Path, key: dict, compute: Callable[[], PODResult], weights:
     return res.truncate(k)
 
 
-# ---- the observer task (§4) -------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ObserverResult:
-    """Everything the observer task computed, for metrics, figures and the recording.
-
-    Attributes
-    ----------
-    plan : Plan
-    learn, test : Dataset
-    pod : PODResult
-    model : dynobs.ident.StateSpace
-        The identified model (before it is written in POD coordinates).
-    observer : dynobs.observer.Observer
-    validation : dynobs.validation.Validation
-        The observer on the testing run.
-    sensor_error : dynobs.validation.SensorError
-        Fig. 11 on the learning section.
-    fields : list of (t, true, estimated)
-        Snapshots at ``validation.fields_at`` and their reconstruction (4.2b).
-    metrics : dict
-    """
-
-    plan: Plan
-    learn: Dataset
-    test: Dataset
-    pod: PODResult
-    model: ident_mod.StateSpace
-    observer: obs.Observer
-    validation: val.Validation
-    sensor_error: val.SensorError
-    fields: list = field(default_factory=list)
-    metrics: dict = field(default_factory=dict)
+# ---- identification (§4.3-4.4) ------------------------------------------------------------------
 
 
 def identify_observer(cfg: RunConfig, plan: Plan, learn: Dataset, pr: PODResult) -> tuple[ident_mod.StateSpace, obs.Observer]:
@@ -302,65 +297,6 @@ def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cac
     }
 
 
-def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResult:
-    """§4 of [1]: POD, identification, observer, validation and the §4.6 diagnostics."""
-    plan = make_plan(cfg) if plan is None else plan
-    timer = StageTimer()
-    cache_root = Path(cfg.data.cache_dir)
-    with timer("data"):
-        log.info("datasets (cached under %s)", cache_root / "datasets")
-        learn, test = get_datasets(cfg, plan, cache_root)
-    with timer("pod"):
-        log.info("POD of %d snapshots, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
-        pr = get_pod(cfg, plan, learn, test, cache_root)
-    log.info("identification (order %d, %s) and validation", plan.order, cfg.ident.method)
-    with timer("ident"):
-        model, observer = identify_observer(cfg, plan, learn, pr)
-    rho_s = obs.flag_unstable("A_s", observer.rho_A_s)
-    rho_w = obs.flag_unstable("A_w", observer.rho_A_w)
-    sec = plan.section
-    y = pr.Y_learn[:, sec]
-    with timer("validation"):
-        C_p = obs.c_least_squares(learn.sensors["cp"][sec], y)  # C~_p by (4.6) on the learning section
-        v = val.validate_observer(observer, test.t, test.s, pr.Y_test, test.sensors["cp"], C_p,
-                                  plan.val_i0, plan.window, cfg.validation.transient_window)
-        m = dict(v.metrics)
-        finite = bool(np.all(np.isfinite(v.Y_est[:, plan.val_i0:])))
-        # a diverged observer: non-finite estimate or an unstable A~_s (it would diverge on a longer record)
-        m["status"] = "ok" if finite and rho_s < 1.0 else "diverged"
-        m.update({
-            "pod_energy_10": pr.pod.energy_fraction(10),
-            "rho_A_s": rho_s,
-            "rho_A_w": rho_w,
-            "rho_A_identified": model.rho_raw,
-            "n_poles_stabilized": model.n_stabilized,
-            "ident_method": cfg.ident.method,
-            "past_horizon": int(model.past_horizon),
-            "future_horizon": int(model.future_horizon),
-            "horizon_criterion": model.horizon_criterion,
-            **model.info,
-        })
-        se = val.sensor_error_curve(learn.s[sec], y, observer.C_exact)  # Fig. 11
-        m["sensor_rel_err_lstsq"] = float(se.lstsq[-1])
-        if se.exact is not None:
-            m["sensor_rel_err_exact"] = float(se.exact[-1])
-        m["sensor_err_drop_modes"] = se.drop_modes
-        x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
-        m["t_conv_distance"] = float(learn.grid.coords["x"].max() - x_s)
-        m["first_mode_at_sensor"] = pod_mod.first_mode_at(learn.grid, pr.pod, x_s)  # Fig. 12
-    with timer("oracle"):  # a diagnostic: its failure is reported, it does not fail the run
-        try:
-            m.update(oracle_metrics(cfg, plan, test, pr, cache_root))
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            log.warning("the Wiener oracle could not be computed: %s", exc)
-            m["oracle_error"] = str(exc)
-    if m["status"] == "diverged":
-        log.warning("the observer diverged (rho(A~_s) = %.6f, finite estimate: %s)", rho_s, finite)
-    fields = reconstruct_fields(cfg.validation.fields_at, test, pr.pod, v.Y_est)
-    m.update({f"seconds_{k}": s for k, s in timer.seconds.items()})
-    return ObserverResult(plan, learn, test, pr, model, observer, v, se, fields, m)
-
-
 def reconstruct_fields(times, test: Dataset, pod: pod_mod.POD, Y_est: np.ndarray) -> list:
     """True snapshots and their reconstruction from the estimate (Eq. 4.2b) at ``times``."""
     out = []
@@ -370,69 +306,3 @@ def reconstruct_fields(times, test: Dataset, pod: pod_mod.POD, Y_est: np.ndarray
         est = pod_mod.reconstruct(pod, np.nan_to_num(Y_est[:, n]))  # Eq. (4.2b)
         out.append((float(test.t[n]), true, est))
     return out
-
-
-# ---- stability (§2.2) and solver verification (§2) ----------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StabilityResult:
-    """The local stability analysis (:class:`dynobs.stability.blasius.StabilityAnalysis`) and its metrics."""
-
-    analysis: Any
-    metrics: dict
-
-
-def run_stability_task(cfg: RunConfig) -> StabilityResult:
-    """§2.2: neutral curve, critical Re, dispersion relation and group velocity (Figs 2-3)."""
-    from .stability.blasius import run_stability_analysis
-
-    cfg.stability.validate()
-    t0 = time.perf_counter()
-    log.info("local Orr–Sommerfeld analysis at %d stations", cfg.stability.n_stations)
-    res = run_stability_analysis(cfg.stability)
-    m: dict[str, Any] = {
-        "re_crit": res.re_crit,
-        "alpha_crit": res.alpha_crit,
-        "omega_crit_local": res.omega_crit,
-        "omega_lo_inlet": res.omega_lo_inlet,
-        "omega_hi_inlet": res.omega_hi_inlet,
-        "omega_lo_outlet": res.omega_lo_outlet,
-        "omega_hi_outlet": res.omega_hi_outlet,
-        "group_velocity": res.group_velocity,
-        "group_velocity_band_mean": res.group_velocity_band_mean,
-        "omega_max_growth_middle": res.omega_max_growth_middle,
-        "seconds_stability": time.perf_counter() - t0,
-    }
-    for k in STABILITY_KEYS:
-        m[f"paper_{k}"] = PAPER[k].value
-        m[f"rel_diff_{k}"] = (m[k] - PAPER[k].value) / PAPER[k].value
-    log.info(
-        "Re_crit = %.2f; inlet band %.4f-%.4f; outlet band %.4f-%.4f; v_g = %.3f",
-        res.re_crit, res.omega_lo_inlet, res.omega_hi_inlet, res.omega_lo_outlet, res.omega_hi_outlet,
-        res.group_velocity,
-    )
-    return StabilityResult(res, {k: float(v) if isinstance(v, (float, np.floating)) else v for k, v in m.items()})
-
-
-@dataclass(frozen=True)
-class VerifyResult:
-    """The solver verification (:func:`dynobs.stability.verify.run_verification`) and its metrics."""
-
-    result: dict
-    metrics: dict
-
-
-def run_verify_task(cfg: RunConfig) -> VerifyResult:
-    """§2: the Blasius solver against local stability theory on ``verify.grid``."""
-    from .stability.verify import metrics, run_verification
-
-    v = cfg.verify
-    v.validate()
-    log.info("verifying the Blasius solver on the %s grid (skip: %s)", v.grid, list(v.skip))
-    res = run_verification(v.grid, frequencies=tuple(v.frequencies), cache_dir=Path(cfg.data.cache_dir) / "impulse",
-                           progress=cfg.progress, skip=tuple(v.skip))
-    m = metrics(res)
-    m.update({f"seconds_{k}": float(t) for k, t in res.get("timing", {}).items()})
-    m["unknowns"] = int(res["unknowns"])
-    return VerifyResult(res, {k: float(x) if isinstance(x, (np.floating, float)) else x for k, x in m.items()})

@@ -1,4 +1,4 @@
-"""The comparison task of §5 of [1]: every estimator on the same data and POD basis, one table.
+"""The comparison task (§5 of [1]): every estimator on the same data and POD basis, one table.
 
 data (cached) -> POD (§4.2, cached) -> each estimator of ``compare.estimators`` fitted on
 the learning run and run on the testing run (:mod:`dynobs.compare.estimators`) ->
@@ -15,6 +15,7 @@ References
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,15 +25,24 @@ import numpy as np
 
 from .. import galerkin as gal
 from .. import pod as pod_mod
+from .. import stages as S
 from .. import validation as val
+from ..compare.claims import check_claims
+from ..compare.config import EstimatorConfig
+from .estimators import (RUNNERS, CompareData, Estimate, fit_layout, galerkin_estimate, galerkin_inputs,
+                                  galerkin_modes)
 from ..config import Plan, RunConfig
+from ..lse import layout_signals
 from ..observer import c_least_squares
-from ..pipeline import StageTimer, get_datasets, get_pod
-from .claims import check_claims
-from .config import EstimatorConfig, check_compare
-from .estimators import RUNNERS, CompareData, Estimate, fit_layout, galerkin_estimate, galerkin_inputs, galerkin_modes
+from ..sources import get_source, require
+from . import metrics
 
 log = logging.getLogger(__name__)
+
+PLANNED = True
+METRICS = metrics.COMPARE
+#: estimator kind -> the source capability it needs
+NEEDS = {"galerkin_kalman": "full_state", "true_kalman": "true_system"}
 
 #: the columns of the comparison table that are FITs (Eq. 4.9)
 FIT_KEYS = ("fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp")
@@ -88,6 +98,49 @@ class CompareResult:
         names = [self.pick("observer", "s")] + ([self.pick("galerkin_kalman")] if figure == 13 else [])
         names += [self.pick("lse", lay) for lay in layouts]
         return [n for n in names if n is not None]
+
+
+def _check_layout(layout: str, sensors: list[str], available: list[str] | None, key: str, solver: str) -> None:
+    names = layout_signals(layout, sensors, key=key)
+    missing = [nm for nm in names if available is not None and nm not in available]
+    if missing:
+        raise ValueError(f"{key}={layout!r} needs the signals {missing}, which solver={solver} does not write "
+                         f"(it writes {available}); choose another layout or add solver.sensor_arrays")
+
+
+def check(cfg: RunConfig, plan: Plan) -> None:
+    """Validate ``compare.*`` and ``galerkin.*`` against each other, the solver and the plan.
+
+    Raises ``ValueError`` naming the key to change, before any work.
+    """
+    c = cfg.compare
+    cfg.galerkin.validate()
+    if not c.estimators:
+        raise ValueError("compare.estimators is empty; choose estimators, e.g. experiment=compare_estimators "
+                         "or estimator=[observer,lse_d]")
+    if c.primary is not None and c.primary not in c.estimators:
+        raise ValueError(f"compare.primary={c.primary!r} is not one of the estimators {list(c.estimators)}")
+    available = get_source(cfg.solver.name).signal_names(cfg.solver)
+    k = cfg.pod.k
+    for name, e in c.estimators.items():
+        key = f"compare.estimators.{name}"
+        e.validate(key, k)
+        _check_layout(e.layout, e.sensors, available, f"{key}.layout", cfg.solver.name)
+        if e.kind in NEEDS:
+            require(cfg.solver.name, NEEDS[e.kind], f"{key}.kind={e.kind}")
+    t_end = (plan.n_test - 1) * plan.dt
+    for t in c.field_at:
+        if not (math.isfinite(t) and plan.val_i0 * plan.dt <= t <= t_end):
+            raise ValueError(f"compare.field_at contains {t:g}, outside [validation.t_start, end of the testing run] = "
+                             f"[{plan.val_i0 * plan.dt:g}, {t_end:g}]; change compare.field_at")
+    qs = c.q_study
+    if bool(qs.layouts) != bool(qs.q):
+        raise ValueError("compare.q_study needs both layouts and q (or neither); "
+                         f"received layouts={list(qs.layouts)}, q={list(qs.q)}")
+    for layout in qs.layouts:
+        _check_layout(layout, [], available, "compare.q_study.layouts", cfg.solver.name)
+        for q in qs.q:
+            qs.estimator(layout, q).validate("compare.q_study", k)
 
 
 def validate_estimate(d: CompareData, Y_est: np.ndarray, C_p: np.ndarray) -> val.Validation:
@@ -208,15 +261,14 @@ def _flat_metrics(table: list[dict], primary: str, extra: dict) -> dict:
     return m
 
 
-def run_compare_task(cfg: RunConfig, plan: Plan) -> CompareResult:
+def run(cfg: RunConfig, plan: Plan) -> CompareResult:
     """§5 of [1]: the estimators of ``compare.estimators`` on one testing run and one POD basis."""
-    check_compare(cfg, plan)
-    timer = StageTimer()
+    timer = S.StageTimer()
     cache_root = Path(cfg.data.cache_dir)
     with timer("data"):
-        learn, test = get_datasets(cfg, plan, cache_root)
+        learn, test = S.get_datasets(cfg, plan, cache_root)
     with timer("pod"):
-        pr = get_pod(cfg, plan, learn, test, cache_root)
+        pr = S.get_pod(cfg, plan, learn, test, cache_root)
     d = CompareData(cfg, plan, learn, test, pr, cache_root)
     sec = plan.section
     C_p = c_least_squares(learn.sensors["cp"][sec], pr.Y_learn[:, sec])  # C~_p by (4.6), shared by all

@@ -1,4 +1,4 @@
-"""The control task of [1] (§6): identify the observer with the actuator, design the LQR,
+"""The control task (§6 of [1]): identify the observer with the actuator, design the LQR,
 close the loop on the testing run's noise.
 
 control (§6):  actuator response (cached) -> learning run driven by w and a frequency-rich
@@ -7,8 +7,8 @@ control (§6):  actuator response (cached) -> learning run driven by w and a fre
                convolutions (:mod:`dynobs.control.closed_loop`) -> open vs closed loop on
                the same noise; the LQG of the true system as a reference where it is known.
 
-Kept apart from :mod:`dynobs.pipeline` (the tasks of §2-§4), whose data and POD helpers
-it reuses; like it, this module imports neither matplotlib nor rerun.
+It needs a source with an actuator (capability ``actuator``); the LQG of the true system
+is its reference where the source has ``true_system``.
 
 References
 ----------
@@ -24,40 +24,40 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ident as ident_mod
-from . import pod as pod_mod
-from .config import Plan, RunConfig, make_plan
-from .control import closed_loop as cl
-from .control.excitation import excitation_signal
-from .control.lqr import LQR, dare_residual, lqr_gain, weight_matrix
-from .control.model import ControlModel, control_model
-from .control.reference import exact_loop_spectral_radius, lqg_reference, reference_weight
-from .control.window import Window, restrict_window
-from .data import Dataset, config_hash, save_npz_atomic
-from .paper import PAPER
-from .pipeline import POD_FORMAT, PODResult, StageTimer, cached_pod, get_run, sensor_noise_variance
-from .solver import get_solver
-from .solver.base import InputResponse
-from .validation import energy, fit_percent
+from .. import ident as ident_mod
+from .. import pod as pod_mod
+from .. import stages as S
+from ..config import Plan, RunConfig
+from ..control import closed_loop as cl
+from ..control.excitation import excitation_signal
+from ..control.lqr import LQR, dare_residual, lqr_gain, weight_matrix
+from ..control.model import ControlModel, control_model
+from ..control.reference import exact_loop_spectral_radius, lqg_reference, reference_weight
+from ..control.window import Window, restrict_window
+from ..data import Dataset, config_hash, save_npz_atomic
+from ..paper import PAPER
+from ..sources import InputResponse, get_source, provides, require
+from ..validation import energy, fit_percent
+from . import metrics
 
 log = logging.getLogger(__name__)
 
+PLANNED = True
+METRICS = metrics.CONTROL
 
-def check_control(cfg: RunConfig, plan: Plan) -> int:
-    """Cross-checks of ``control.*`` against the run; returns the controller's first sample."""
-    c = cfg.control
-    c.validate()
+
+def check(cfg: RunConfig, plan: Plan) -> int:
+    """Cross-checks of ``control.*`` against the run and the source; returns the controller's first sample."""
+    c = cfg.control  # in range: checked with the plan (make_plan)
     if c.method != "lqr":
         raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
                          "or control=lqr_cp")
     if cfg.ident.method != "subspace":
         raise ValueError(f"task=control identifies (6.1) from two inputs (s, u); ident.method={cfg.ident.method!r} "
                          "takes one; use ident=subspace (experiment=control sets it)")
-    solver = get_solver(cfg.solver.name)
-    if not hasattr(solver, "actuator_response"):
-        raise ValueError(f"solver.name={cfg.solver.name!r} has no actuator; task=control needs one")
+    source = require(cfg.solver.name, "actuator", "task=control")
     if c.window is not None:
-        lo, hi = _snapshot_x_range(cfg.solver)
+        lo, hi = source.snapshot_x_range(cfg.solver)
         if not lo <= c.window[0] < c.window[1] <= hi:
             raise ValueError(f"control.window={list(c.window)} must lie inside the snapshot window x in "
                              f"[{lo:g}, {hi:g}] of the data")
@@ -72,73 +72,22 @@ def check_control(cfg: RunConfig, plan: Plan) -> int:
     return n0
 
 
-def _snapshot_x_range(solver_cfg) -> tuple[float, float]:
-    """Streamwise extent of a solver's snapshot window (Blasius: ``snapshot``; GL: ``window``)."""
-    sn = getattr(solver_cfg, "snapshot", None)
-    if sn is not None:
-        return float(sn.x_min), float(sn.x_max)
-    return float(solver_cfg.window[0]), float(solver_cfg.window[1])
-
-
 # ---- data: the actuator's response and the learning run with excitation -------------------------------
 
 
 def get_actuator_response(cfg: RunConfig, cache_root: Path) -> InputResponse:
-    """The sampled response to one held unit pulse of u (solver interface; cached by the solver)."""
-    solver = get_solver(cfg.solver.name)
-    return solver.actuator_response(cfg.solver, cache_dir=cache_root / "datasets", progress=cfg.progress)
+    """The sampled response to one held unit pulse of u (capability ``actuator``; cached by the source)."""
+    return require(cfg.solver.name, "actuator", "task=control").actuator_response(cfg.solver, cache_dir=cache_root / "datasets", progress=cfg.progress)
 
 
 def get_control_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:
     """The learning run driven by w and the excitation u (§6), and the open-loop testing run."""
     ex = cfg.control.excitation
     u = excitation_signal(ex, plan.n_learn, np.random.default_rng(ex.seed))
-    G = sensor_noise_variance(cfg, cache_root) if cfg.solver.sensor_noise > 0 else 0.0
-    learn = get_run(cfg, "learn-u", cfg.data.seed_learn, plan.n_learn, cache_root, G=G, u=u,
+    G = S.sensor_noise_variance(cfg, cache_root) if cfg.solver.sensor_noise > 0 else 0.0
+    learn = S.get_run(cfg, "learn-u", cfg.data.seed_learn, plan.n_learn, cache_root, G=G, u=u,
                     extra_key={"excitation": dataclasses.asdict(ex)})
-    return learn, get_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root, G=G)
-
-
-# ---- POD on the control window (§6: Omega_snap = (200, 700) x (0, 40)) ----------------------------------
-
-
-class _Restricted:
-    """(n_keep, n_time) view of a time-major snapshot array restricted to a window (for pod.project)."""
-
-    def __init__(self, data, mask: np.ndarray) -> None:
-        self.data, self.mask = data, mask
-        self.shape = (int(mask.sum()), data.shape[0])
-        self.ndim = 2
-
-    def __getitem__(self, key):
-        _, cols = key
-        return np.asarray(self.data[cols])[:, self.mask].T
-
-
-ControlPOD = PODResult  #: POD basis on the control window and the coefficients of both runs (Eq. 4.2a)
-
-
-def get_control_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, win: Window,
-                    cache_root: Path) -> ControlPOD:
-    """POD of the learning run with excitation on the control window, cached per content of both
-    runs (:func:`dynobs.pipeline.cached_pod`) with up to max(k, 100) modes."""
-    p = cfg.pod
-
-    def compute() -> ControlPOD:
-        idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
-        X = win.restrict(np.asarray(learn.snapshot_data[idx])).T  # (n_keep, n_snap_pod)
-        basis = pod_mod.compute_pod(X, win.weights, p.k, chunk=p.chunk, n_keep=min(max(p.k, 100), p.n_snap_pod))
-        del X
-        return ControlPOD(basis, pod_mod.project(basis, _Restricted(learn.snapshot_data, win.mask)),  # Eq. (4.2a)
-                          pod_mod.project(basis, _Restricted(test.snapshot_data, win.mask)))
-
-    if learn.content_id is None or test.content_id is None:
-        return compute().truncate(p.k)
-    key = {"learn": learn.content_id, "test": test.content_id, "window": list(win.mask.nonzero()[0][[0, -1]]),
-           "control_window": None if cfg.control.window is None else list(cfg.control.window),
-           "n_snap_pod": p.n_snap_pod, "dt": p.dt, "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT}
-    key["window"] = [int(i) for i in key["window"]]
-    return cached_pod(cache_root / "pod" / f"pod-control-{config_hash(key)}", key, compute, win.weights, p.k)
+    return learn, S.get_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root, G=G)
 
 
 # ---- identification of (6.1) --------------------------------------------------------------------------
@@ -198,7 +147,7 @@ class ControlResult:
     test : Dataset
         The open-loop testing run.
     window : Window
-    pod : ControlPOD
+    pod : S.PODResult
     model : ident_mod.StateSpace
     cmodel : ControlModel
     lqr : LQR
@@ -218,7 +167,7 @@ class ControlResult:
     plan: Plan
     test: Dataset
     window: Window
-    pod: ControlPOD
+    pod: S.PODResult
     model: ident_mod.StateSpace
     cmodel: ControlModel
     lqr: LQR
@@ -256,12 +205,11 @@ def _run_loop(ctrl: cl.Controller, test: Dataset, ir: InputResponse, win: Window
     return loop, cp, E_open, E
 
 
-def run_control_task(cfg: RunConfig, plan: Plan | None = None) -> ControlResult:
+def run(cfg: RunConfig, plan: Plan) -> ControlResult:
     """§6 of [1]: the controlled observer, its LQR and the closed loop on the testing run."""
-    plan = make_plan(cfg) if plan is None else plan
-    n0 = check_control(cfg, plan)
     c = cfg.control
-    timer = StageTimer()
+    n0 = int(round(c.t_start / plan.dt))
+    timer = S.StageTimer()
     cache_root = Path(cfg.data.cache_dir)
     with timer("data"):
         log.info("actuator response and the learning run with excitation (cached under %s)", cache_root)
@@ -270,7 +218,7 @@ def run_control_task(cfg: RunConfig, plan: Plan | None = None) -> ControlResult:
     win = restrict_window(test.grid, test.weights, c.window)
     with timer("pod"):
         log.info("POD of %d snapshots on the control window, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
-        pr = get_control_pod(cfg, plan, learn, test, win, cache_root)
+        pr = S.get_pod(cfg, plan, learn, test, cache_root, window=win, window_range=c.window)
     with timer("ident"):
         log.info("identification from (s, u), order %d", plan.order)
         model, cm = identify_control_model(cfg, plan, learn, pr.Y_learn)
@@ -297,16 +245,16 @@ def run_control_task(cfg: RunConfig, plan: Plan | None = None) -> ControlResult:
         m["rho_design"] = lq.rho  # A~_w + B~_u K, the model's closed loop
         m["rho_feedforward"] = float(np.abs(np.linalg.eigvals(ctrl.A_s + ctrl.B_u @ ctrl.K)).max())
     reference = None
-    solver = get_solver(cfg.solver.name)
-    exact = hasattr(solver, "true_system")
+    source = get_source(cfg.solver.name)
+    exact = provides(cfg.solver.name, "true_system")
     if not exact:  # the loop closed through the measured response u -> s
         m["rho_closed_loop"] = cl.loop_spectral_radius(ctrl, ir.signals["s"])
     else:  # the identified controller on the true sampled plant, exact
-        m["rho_closed_loop"] = exact_loop_spectral_radius(solver.true_system(cfg.solver), ctrl)
+        m["rho_closed_loop"] = exact_loop_spectral_radius(source.true_system(cfg.solver), ctrl)
     if c.reference and exact:
         with timer("reference"):
             log.info("LQG of the true system (reference)")
-            sysd = solver.true_system(cfg.solver)
+            sysd = source.true_system(cfg.solver)
             reference = reference_loop(cfg, sysd, test, ir, win, n0, plan.window, cache_root)
         m.update({f"ref_{k}": v for k, v in reference.metrics.items()})
         for k in ("energy_reduction", "cp_rms_reduction"):
@@ -316,7 +264,7 @@ def run_control_task(cfg: RunConfig, plan: Plan | None = None) -> ControlResult:
     m["reduction"] = m[objective_key]  # the reduction of the run's own objective
     if reference is not None:
         m["ref_reduction"] = m[f"ref_{objective_key}"]
-    if cfg.solver.name == "blasius":
+    if source.paper_flow:
         for k in ("energy_reduction", "cp_rms_reduction"):
             m[f"paper_{k}"] = PAPER[k].value
     finite = all(np.all(np.isfinite(x)) for x in (closed.u, closed.E, closed.cp))

@@ -31,8 +31,11 @@ from .. import galerkin as gal
 from .. import ident as ident_mod
 from .. import lse as lse_mod
 from .. import observer as obs
-from ..pipeline import PODResult, identify_observer
-from .config import EstimatorConfig
+from ..kalman import kalman_predictor, run_kalman_predictor
+from ..pod import project as pod_project
+from ..sources import get_source
+from ..stages import PODResult, identify_observer
+from ..compare.config import EstimatorConfig
 
 
 @dataclass
@@ -151,7 +154,8 @@ def run_observer_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
 def galerkin_inputs(d: CompareData) -> tuple[gal.FullSystem, np.ndarray, np.ndarray]:
     """The full system, its impulse response (n, K) (lags 1..K) and their Gram matrix X^T H X, cached."""
     if "galerkin" not in d.cache:
-        full, X, _ = gal.full_system_and_impulse(d.cfg.solver, d.cache_root / "galerkin", progress=d.cfg.progress)
+        full, X, _ = get_source(d.cfg.solver.name).full_system(d.cfg.solver, cache_dir=d.cache_root / "galerkin",
+                                                               progress=d.cfg.progress)
         X = X[:, 1:]  # h(0) = 0
         d.cache["galerkin"] = (full, X, X.T @ full.energy_apply(X))
     return d.cache["galerkin"]
@@ -244,12 +248,8 @@ def run_lse_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
 def run_true_kalman_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
     """The Kalman predictor (3.3)-(3.4) of the true sampled system, driven by s: the best linear
     estimator from the past of s, the limit of every other estimator here (an oracle)."""
-    from ..kalman import kalman_predictor, run_kalman_predictor
-    from ..pod import project as pod_project
-    from ..solver import get_solver
-
     t0 = time.perf_counter()
-    ts = get_solver(d.cfg.solver.name).true_system(d.cfg.solver)
+    ts = get_source(d.cfg.solver.name).true_system(d.cfg.solver)
     L = kalman_predictor(ts.A, ts.B_w, ts.C_s, ts.W, ts.G)
     t1 = time.perf_counter()
     Y = pod_project(d.pr.pod, ts.M_snap @ run_kalman_predictor(ts.A, ts.C_s, L, d.test.s[None, d.n0 :]))

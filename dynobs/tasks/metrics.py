@@ -1,0 +1,109 @@
+"""The metrics each task writes, declared once.
+
+A task's metrics are a flat dict (``metrics.json``, a row of the results table); what a
+task may write is declared here by a :class:`MetricSpec`, and what every run adds by
+:data:`RUN_KEYS`. Tracking (recordings, figures, the report, the tables) reads these keys
+and nothing else: a test runs every task and fails if any artefact reads a key that no
+task declares or that the run did not write (``tests/test_tasks.py``).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+#: written by the entry for every run, whatever its task (:mod:`dynobs.run`)
+RUN_KEYS = frozenset({"status", "error", "seconds_total", "host", "pid", "pid_start", "dynobs_version",
+                      "git_commit"})
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """The metric keys of one task.
+
+    Attributes
+    ----------
+    always : frozenset of str
+        Written by every run of the task that ends ``ok`` or ``diverged``.
+    optional : frozenset of str
+        Written by some runs only (by the source's capabilities, the method or the config).
+    patterns : tuple of str
+        Regular expressions for families of keys (e.g. one per estimator of a comparison).
+    """
+
+    always: frozenset = field(default_factory=frozenset)
+    optional: frozenset = field(default_factory=frozenset)
+    patterns: tuple = ()
+
+    def declares(self, key: str) -> bool:
+        """Whether ``key`` is a metric this task may write."""
+        return (key in self.always or key in self.optional or key in RUN_KEYS
+                or any(re.fullmatch(p, key) for p in self.patterns))
+
+    def undeclared(self, keys: Iterable[str]) -> list[str]:
+        """The keys of ``keys`` this spec does not declare, sorted."""
+        return sorted(k for k in keys if not self.declares(k))
+
+
+def spec(always: Iterable[str], optional: Iterable[str] = (), patterns: Iterable[str] = ()) -> MetricSpec:
+    """A :class:`MetricSpec` from iterables."""
+    return MetricSpec(frozenset(always), frozenset(optional), tuple(patterns))
+
+
+#: written by every identification (:func:`dynobs.ident.identify`), under ``model.info``
+IDENT_INFO = ("fpe_relative", "max_rho_w", "n_flow_poles_mirrored", "n_output_sv_floored", "rho_A_w_uncorrected")
+
+OBSERVER = spec(
+    always=("fit_energy", "fit_y1", "fit_y10", "fit_cp", "t_trans", "pod_energy_10", "rho_A_s", "rho_A_w",
+            "rho_A_identified", "n_poles_stabilized", "ident_method", "past_horizon", "future_horizon",
+            "horizon_criterion", "sensor_rel_err_lstsq", "sensor_err_drop_modes", "t_conv_distance",
+            "first_mode_at_sensor", "seconds_data", "seconds_pod", "seconds_ident", "seconds_validation",
+            "seconds_oracle"),
+    optional=(*IDENT_INFO, "sensor_rel_err_exact", "fit_energy_oracle", "fit_energy_oracle_full",
+              "oracle_innovation_variance", "sensor_variance", "sensor_noise_G", "oracle_error"),
+)
+
+STABILITY = spec(
+    always=("re_crit", "alpha_crit", "omega_crit_local", "omega_lo_inlet", "omega_hi_inlet", "omega_lo_outlet",
+            "omega_hi_outlet", "group_velocity", "group_velocity_band_mean", "omega_max_growth_middle",
+            "seconds_stability"),
+    patterns=(r"paper_\w+", r"rel_diff_\w+"),
+)
+
+VERIFY = spec(  # the checks of dynobs.stability.verify.metrics, some switched off by verify.skip
+    always=("unknowns",),
+    optional=("ts_nfactor_rel_err", "ts_wavenumber_rel_err", "packet_group_velocity", "reflection_ratio",
+              "fringe_footprint_950", "grid_rel_change", "max_growth_rate"),
+    patterns=(r"ts_(?:n_lns|n_os|alpha_lns|alpha_os)_[0-9.e+-]+", r"grid_\w+", r"reflection_ratio_\w+",
+              r"fringe_footprint_950_\w+", r"seconds_\w+"),
+)
+
+_REDUCTIONS = ("energy_reduction", "cp_rms_reduction", "u_rms")
+CONTROL = spec(
+    always=("rho_A_s", "rho_A_w", "rho_A_identified", "n_poles_stabilized", "past_horizon", "pod_energy_10",
+            "fit_energy", "fit_energy_both", "excitation_energy_ratio", "dare_residual", *_REDUCTIONS,
+            "energy_reduction_pod", "rho_design", "rho_feedforward", "rho_closed_loop", "objective", "weight",
+            "reduction", "seconds_data", "seconds_pod", "seconds_ident", "seconds_validation", "seconds_lqr",
+            "seconds_closed_loop"),
+    optional=(*(f"ref_{k}" for k in (*_REDUCTIONS, "rho_closed_loop", "reduction")),
+              "gap_energy_reduction", "gap_cp_rms_reduction", "paper_energy_reduction", "paper_cp_rms_reduction",
+              "seconds_reference", *IDENT_INFO),
+)
+
+#: the columns of the comparison table, each also written per estimator as ``<column>_<estimator>``
+COMPARE_COLUMNS = ("fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp", "t_trans", "n_parameters", "n_sensors",
+                   "q", "rho_A_s", "rho_A_w", "growth_rate", "galerkin_k", "n_impulse_snapshots", "stability",
+                   "seconds_fit", "seconds_run")
+COMPARE = spec(
+    always=("pod_energy_10", "primary", "seconds_data", "seconds_pod", "seconds_q_study"),
+    optional=("fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp", "t_trans", "n_parameters", "n_sensors", "q",
+              "rho_A_s", "rho_A_w", "growth_rate", "galerkin_k", "n_impulse_snapshots", "stability",
+              "seconds_galerkin_study"),
+    patterns=(rf"(?:{'|'.join(COMPARE_COLUMNS)})_\w+", r"field_error_[0-9.e+-]+(?:_\w+)?",
+              r"field_error_projection_[0-9.e+-]+", r"seconds_estimator_\w+"),
+)
+
+#: task name -> its metrics
+SPECS: dict[str, MetricSpec] = {"observer": OBSERVER, "stability": STABILITY, "verify_solver": VERIFY,
+                                "control": CONTROL, "compare": COMPARE}
