@@ -121,3 +121,23 @@ def test_a_task_needing_a_capability_the_source_lacks_fails_in_one_line(compose_
     with pytest.raises(ConfigError, match=r"compare.estimators.true_kalman.kind=true_kalman needs the exact sampled "
                                           r"system \(capability 'true_system'\), which solver=blasius"):
         prepare(compose_cfg(["experiment=compare_estimators", "+estimator=[true_kalman]", "solver.grid=tiny"]))
+
+
+def test_the_entry_checks_each_config_once(compose_cfg, monkeypatch) -> None:
+    import dynobs.config as C
+    from dynobs.run import prepare
+    from dynobs.tasks import compare as T
+
+    calls = {"plan": 0, "check": 0}
+    make_plan, check = C.make_plan, T.check
+
+    def counted(name, fn):
+        def wrapper(*a, **k):
+            calls[name] += 1
+            return fn(*a, **k)
+        return wrapper
+
+    monkeypatch.setattr(C, "make_plan", counted("plan", make_plan))
+    monkeypatch.setattr(T, "check", counted("check", check))
+    prepare(compose_cfg(["experiment=compare_gl"]))
+    assert calls == {"plan": 1, "check": 1}
