@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dynobs.data.cache import write_json_atomic
+from dynobs.export.write import write_controller_file, write_observer_file
 
 from . import figures as F
 from . import recordings
@@ -25,9 +26,10 @@ log = logging.getLogger(__name__)
 
 
 def write_observer_artefacts(cfg: RunConfig, res: ObserverResult, run_dir: Path) -> None:
-    """Figures 5-9, 11, 12, ``run.rrd`` and ``report.md`` of an observer run."""
+    """Figures 5-9, 11, 12, ``run.rrd`` and ``report.md`` of an observer run; ``observer.nc``."""
     from .figures import observer as fo
 
+    write_observer_file(cfg, res, run_dir)  # observer.nc (dynobs.export)
     if cfg.tracking.figures:
         learn, test, pr, v = res.learn, res.test, res.pod, res.validation
         sec = res.plan.section
@@ -116,10 +118,11 @@ __all__ = ["write_observer_artefacts", "write_stability_artefacts", "write_verif
 
 
 def write_control_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
-    """Figure 16, the fields open vs closed loop, ``run.rrd`` and ``report.md`` of a control run."""
+    """Figure 16, the fields open vs closed loop, ``run.rrd`` and ``report.md`` of a control run; ``controller.nc``."""
     from .figures import control as fc
     from .report import control_numbers
 
+    write_controller_file(cfg, res, run_dir)  # controller.nc (dynobs.export)
     if cfg.tracking.figures:
         ref = res.reference
         F.save(fc.fig16_control(res.t, res.E_open, res.closed.E, res.closed.u, res.closed.s, res.cp_open,
