@@ -153,7 +153,11 @@ class ExportedObserver(_Saved):
     def __init__(self, contents: fmt.Contents) -> None:
         super().__init__(contents)
         self.C_exact = contents.matrices.get("C_exact")
-        self._Lv = np.ascontiguousarray(self.L[:, 0])
+        # step's buffers: z = [Y_e(n); s(n)], so that (4.3) is one product [A~_s L~] z into a preallocated buffer
+        self._M = np.ascontiguousarray(np.hstack([self.A_s, self.L]))
+        z, nz = np.zeros(self.k + 1), np.zeros(self.k + 1)
+        self._now, self._next = (z, z[: self.k], nz[: self.k]), (nz, nz[: self.k], z[: self.k])
+        self._dot = np.dot
         self.reset()
 
     # ---- a whole record ----------------------------------------------------------------------------
@@ -189,15 +193,17 @@ class ExportedObserver(_Saved):
 
     def reset(self, y0: np.ndarray | None = None) -> None:
         """Restart the stream from Y_e = y0 (default 0)."""
-        y = np.zeros(self.k) if y0 is None else np.array(y0, dtype=float)
+        y = np.zeros(self.k) if y0 is None else np.asarray(y0, dtype=float)
         if y.shape != (self.k,):
             raise ValueError(f"y0 must have shape ({self.k},), got {y.shape}")
-        self._y = y
+        z, head, _ = self._now
+        head[:] = y
+        z[-1] = 0.0
 
     @property
     def state(self) -> np.ndarray:
         """The current Y_e: the estimate for the next sample to be passed to :meth:`step` (a copy)."""
-        return self._y.copy()
+        return self._now[1].copy()
 
     def step(self, s_n: float, field: bool = False) -> tuple:
         """Take the sample s(n): return the estimate at n and advance the observer to n + 1.
@@ -205,15 +211,19 @@ class ExportedObserver(_Saved):
         Returns ``(Y_e(n), E_e(n))``, or ``(Y_e(n), E_e(n), V_e(n))`` with ``field=True``:
         Y_e(n) (k,) is the estimate of Y(n) from s up to n - 1 (what :meth:`estimate` gives in
         column n; a new array each call), E_e(n) = Y_e(n)^T Y_e(n) and V_e(n) = Phi Y_e(n)
-        (4.2b) on the grid. Then Y_e(n+1) = A~_s Y_e(n) + L~ s(n) (Eq. 4.3).
+        (4.2b) on the grid. Then Y_e(n+1) = A~_s Y_e(n) + L~ s(n) (Eq. 4.3), as the single
+        product [A~_s L~] [Y_e(n); s(n)] into a preallocated buffer (it agrees with
+        :meth:`estimate` to rounding, ~1e-15 relative: the sum runs in another order).
         """
-        y = self._y
-        nxt = self.A_s @ y  # a fresh array: y is handed out and never written again
-        nxt += self._Lv * s_n  # Eq. (4.3)
-        self._y = nxt
+        now = self._now
+        z, head, next_head = now
+        z[-1] = s_n
+        self._dot(self._M, z, out=next_head)  # Eq. (4.3)
+        self._now, self._next = self._next, now
+        y = head.copy()
         if field:
-            return y, float(y @ y), self.field(y)
-        return y, float(y @ y)
+            return y, float(self._dot(y, y)), self.field(y)
+        return y, float(self._dot(y, y))
 
     # ---- handing it on -----------------------------------------------------------------------------
 
