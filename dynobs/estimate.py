@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .data.cache import atomic_path
 from .export import format as fmt
 from .export.model import Estimate, ExportedObserver, load_observer
 from .export.signals import check_sampling, read_signal
@@ -51,8 +52,6 @@ def estimate_dataset(obs: ExportedObserver, est: Estimate, attrs: dict):
 def run(observer: Path, signals: Path, out: Path, *, variable: str | None = None, time: str | None = None,
         t0: float | None = None, fields_at: list[float] | None = None) -> Path:
     """Estimate from ``signals`` with the observer at ``observer``; write ``out``; return it."""
-    from .data.cache import atomic_path
-
     obs = load_observer(observer)
     rec = read_signal(signals, variable, time, default_names=tuple(obs.sensor_names))
     start = check_sampling(rec, obs.dt)

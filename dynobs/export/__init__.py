@@ -3,7 +3,9 @@
 ``format``  the netCDF-4 layout of ``observer.nc`` and ``controller.nc`` (xarray), writer and checked reader
 ``model``   :func:`load_observer` / :func:`load_controller`: the saved model, ready to run
             (``estimate``, ``step``, ``to_control``, ``to_mat``)
-``write``   from a task's result to the file (called after every observer and control run)
+``signals`` a sensor record from a CSV, netCDF or HDF5 file, checked
+
+The files are written after every observer and control run by :mod:`dynobs.tracking.exports`.
 
 ``python -m dynobs.estimate observer.nc SIGNALS --out ESTIMATE.nc`` applies a saved observer to a
 new sensor record (:mod:`dynobs.estimate`).

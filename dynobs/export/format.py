@@ -51,6 +51,8 @@ from typing import Any
 
 import numpy as np
 
+from dynobs.data.cache import atomic_path
+
 OBSERVER_FORMAT = "dynobs-observer"
 CONTROLLER_FORMAT = "dynobs-controller"
 FORMAT_VERSION = 1
@@ -191,8 +193,6 @@ def _attr(v: Any) -> Any:
 
 def write(c: Contents, path: Path | str) -> Path:
     """Write ``c`` to ``path`` atomically (a temporary name beside it, then a rename)."""
-    from dynobs.data.cache import atomic_path
-
     path = Path(path)
     ds = to_xarray(c)
     with atomic_path(path, ".nc") as tmp:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from dynobs.data.cache import atomic_path
 from dynobs.observer import run_observer
 
 from . import format as fmt
@@ -115,8 +116,6 @@ class _Saved:
 
     def _savemat(self, path: Path | str, variables: dict[str, Any]) -> Path:
         import scipy.io
-
-        from dynobs.data.cache import atomic_path
 
         path = Path(path)
         with atomic_path(path, ".mat") as tmp:

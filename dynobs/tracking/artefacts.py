@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dynobs.data.cache import write_json_atomic
-from dynobs.export.write import write_controller_file, write_observer_file
 
 from . import figures as F
 from . import recordings
+from .exports import write_controller_file, write_observer_file
 from .report import observer_numbers, stability_numbers, sweep_numbers, write_report
 
 if TYPE_CHECKING:
@@ -29,7 +29,7 @@ def write_observer_artefacts(cfg: RunConfig, res: ObserverResult, run_dir: Path)
     """Figures 5-9, 11, 12, ``run.rrd`` and ``report.md`` of an observer run; ``observer.nc``."""
     from .figures import observer as fo
 
-    write_observer_file(cfg, res, run_dir)  # observer.nc (dynobs.export)
+    write_observer_file(cfg, res, run_dir)  # observer.nc (dynobs.tracking.exports)
     if cfg.tracking.figures:
         learn, test, pr, v = res.learn, res.test, res.pod, res.validation
         sec = res.plan.section
@@ -122,7 +122,7 @@ def write_control_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
     from .figures import control as fc
     from .report import control_numbers
 
-    write_controller_file(cfg, res, run_dir)  # controller.nc (dynobs.export)
+    write_controller_file(cfg, res, run_dir)  # controller.nc (dynobs.tracking.exports)
     if cfg.tracking.figures:
         ref = res.reference
         F.save(fc.fig16_control(res.t, res.E_open, res.closed.E, res.closed.u, res.closed.s, res.cp_open,

@@ -1,6 +1,6 @@
-"""From a task's result to ``observer.nc`` / ``controller.nc`` (:mod:`dynobs.export.format`).
+"""From a task's result to ``observer.nc`` / ``controller.nc`` (the layout of :mod:`dynobs.export.format`).
 
-Called by :mod:`dynobs.tracking.artefacts` after an observer or a control run.
+Called by :mod:`dynobs.tracking.artefacts` after every observer and control run.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import numpy as np
 
 from dynobs.solver import get_solver
 
-from . import format as fmt
+from dynobs.export import format as fmt
 
 if TYPE_CHECKING:
     from dynobs.config import RunConfig
