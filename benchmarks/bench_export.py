@@ -16,7 +16,8 @@ and ``estimate`` (:func:`dynobs.observer.run_observer`) and ``control.forced_res
 ``to_control()`` over a whole record, and ``step(field=True)`` on the paper's snapshot grid
 (96,120 values per snapshot). Single-threaded (BLAS threads = 1); best of ``--repeat``, in CPU
 time of this process (``time.process_time``: on a shared machine the wall time also counts the
-other processes' turns; it is printed beside).
+other processes' turns; it is printed beside). Last, the time to write and to read an
+``observer.nc`` of the paper's size (k = 90 modes of 96,120 values).
 
     python benchmarks/bench_export.py [--samples 200000] [--repeat 3]
 """
@@ -137,7 +138,7 @@ def main() -> None:
     def row(name: str, fn, n: int, note: str = "") -> None:
         cpu, wall = best(fn, a.repeat)
         rows.append({"method": name, "samples": n, "seconds": cpu, "rate": n / cpu, "us": 1e6 * cpu / n,
-                     "wall_rate": n / wall, "note": note})
+                     "wall": wall, "wall_rate": n / wall, "note": note})
 
     row("step (dynobs)", lambda: (obs.reset(), loop_step(obs, s)), s.size, "ExportedObserver.step")
     row("step, no copy", lambda: loop_inline_no_copy(obs, s), s.size, "inline, handed-out array reused")
@@ -156,9 +157,23 @@ def main() -> None:
     few = s[:200]
     row("step(field=True), 96120 pts", lambda: (big.reset(), [big.step(x, field=True) for x in few]), few.size,
         "paper grid snapshot per sample")
+    import tempfile
+
+    from dynobs.export import load_observer
+
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "observer.nc"
+        cpu, wall = best(lambda: fmt.write(big.contents, f), 1)
+        size = f.stat().st_size / 1e6
+        rows.append({"method": f"write observer.nc, 96120 pts ({size:.1f} MB)", "samples": 1, "seconds": cpu,
+                     "wall": wall, "note": "fmt.write (atomic)"})
+        cpu, wall = best(lambda: load_observer(f), 1)
+        rows.append({"method": "load_observer, 96120 pts", "samples": 1, "seconds": cpu, "wall": wall,
+                     "note": "read and check"})
     print("\n".join(machine_lines()))
     print(f"observer order k = {a.k}; best of {a.repeat}\n")
     print(table(rows, [("method", "method", ""), ("samples", "samples", "d"), ("seconds", "CPU s", ".3f"),
+                       ("wall", "wall s", ".3f"),
                        ("rate", "samples/s (CPU)", ",.0f"), ("us", "us/sample", ".2f"),
                        ("wall_rate", "samples/s (wall)", ",.0f"), ("note", "note", "")]))
 

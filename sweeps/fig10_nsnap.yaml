@@ -15,6 +15,7 @@ experiment: fig10_nsnap
 tracking:
   fields: false            # each job writes a small signals-only run.rrd
   figures: false
+  observer_modes: false    # observer.nc / controller.nc without the POD modes (tens of MB on the paper grid)
 hydra:
   callbacks:
     aggregate:

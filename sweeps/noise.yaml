@@ -13,6 +13,7 @@ experiment: noise
 tracking:
   fields: false            # each job writes a small signals-only run.rrd
   figures: false
+  observer_modes: false    # observer.nc / controller.nc without the POD modes (tens of MB on the paper grid)
 hydra:
   callbacks:
     aggregate:

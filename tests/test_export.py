@@ -236,6 +236,30 @@ def test_a_damaged_matrix_is_named_on_load(gl_observer, tmp_path):
         dynobs.load_controller(path)
 
 
+def test_a_file_without_the_modes_estimates_and_names_what_it_lacks(gl_observer, tmp_path):
+    """``tracking.observer_modes=false`` (the sweeps): the matrices only; the fields are refused."""
+    import dataclasses
+
+    from tests.conftest import compose
+
+    from dynobs.tracking.exports import observer_contents
+
+    cfg, res, path, _ = gl_observer
+    assert compose(["+sweep=fig10_nsnap"]).tracking.observer_modes is False
+    c = observer_contents(dataclasses.replace(cfg, tracking=dataclasses.replace(cfg.tracking, observer_modes=False)),
+                          res)
+    assert c.basis is None
+    small = fmt.write(c, tmp_path / "observer.nc")
+    o, full = dynobs.load_observer(small), dynobs.load_observer(path)
+    s = res.test.s[res.validation.n0:]
+    assert np.array_equal(o.estimate(s).Y_e, full.estimate(s).Y_e)
+    with xr.open_dataset(small, engine=fmt.ENGINE) as ds:
+        assert "modes" not in ds and "weights" not in ds and "A_s" in ds
+    with pytest.raises(ValueError, match=r"observer\.nc: holds no POD modes .*tracking\.observer_modes=false"):
+        o.estimate(s, fields_at=[o.dt])
+    assert "modes" not in scipy.io.loadmat(o.to_mat(tmp_path / "o.mat"))
+
+
 def test_controller_file_repeats_the_closed_loop_actuator_signal(gl_control, tmp_path):
     import control
 

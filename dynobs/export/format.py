@@ -11,9 +11,9 @@ variable         dimensions                           meaning
 ``C``            (sensor, mode)                       C~ by least squares on the learning section (4.6)
 ``C_exact``      (sensor, mode), optional             C~_exact, the sensor functional on the modes (4.5)
 ``A_w``          (mode, mode_in)                      A~_w = A~_s + L~ C~, the flow's evolution matrix (4.8)
-``modes``        (mode, component, *grid)             the POD modes Phi_i on the dataset's grid (4.2)
-``weights``      (component, *grid)                   quadrature weights of the energy inner product
-``eigenvalues``  (pod_index)                          POD eigenvalues lambda_i (all that were computed)
+``modes``        (mode, component, *grid), optional   the POD modes Phi_i on the dataset's grid (4.2)
+``weights``      (component, *grid), with ``modes``   quadrature weights of the energy inner product
+``eigenvalues``  (pod_index), with ``modes``          POD eigenvalues lambda_i (all that were computed)
 ``sensor_x``     (sensor)                             streamwise position of each input sensor
 ===============  ===================================  ===========================================
 
@@ -34,7 +34,9 @@ modes and weights on the control window; attributes as above plus ``objective`` 
 ``weight`` (the LQR's l).
 
 A snapshot vector is laid out component-major, then the grid in C order, so
-``modes.values.reshape(k, -1).T`` is the matrix Phi of (4.2b).
+``modes.values.reshape(k, -1).T`` is the matrix Phi of (4.2b). ``modes``, ``weights``,
+``eigenvalues`` and the component and grid coordinates are left out by runs with
+``tracking.observer_modes=false`` (the sweeps: 71 MB per file at k = 90 on the paper grid).
 
 References
 ----------
@@ -118,7 +120,8 @@ class Contents:
         ``OBSERVER_FORMAT`` or ``CONTROLLER_FORMAT``.
     matrices : mapping of str to ndarray
         ``A_s``, ``L``, ``C``, ``A_w`` (and ``C_exact``; ``B_u``, ``K``, ``C_p`` for a controller).
-    basis : Basis
+    basis : Basis or None
+        None for a file written without the modes.
     dt : float
     names : mapping of str to list of str
         ``sensor`` (the inputs s), and for a controller ``actuator`` and ``downstream``.
@@ -129,7 +132,7 @@ class Contents:
 
     kind: str
     matrices: Mapping[str, np.ndarray]
-    basis: Basis
+    basis: Basis | None
     dt: float
     names: Mapping[str, list[str]]
     sensor_x: np.ndarray
@@ -156,24 +159,26 @@ def to_xarray(c: Contents):
     import xarray as xr
 
     b = c.basis
-    k = b.k
-    dims = b.dims
-    coords: dict[str, Any] = {"mode": np.arange(1, k + 1), "mode_in": np.arange(1, k + 1),
-                              "component": list(b.components)}
+    k = int(np.asarray(c.matrices["A_s"]).shape[0])
+    coords: dict[str, Any] = {"mode": np.arange(1, k + 1), "mode_in": np.arange(1, k + 1)}
     coords.update({n: list(v) for n, v in c.names.items()})
-    for name, v in b.coords.items():
-        coords[name] = (name, np.asarray(v))
     data: dict[str, Any] = {}
     for name, (mdims, required) in _MATRIX_DIMS[c.kind].items():
         if name in c.matrices and c.matrices[name] is not None:
             data[name] = (mdims, np.asarray(c.matrices[name], float))
         elif required:
             raise ValueError(f"{c.kind}: matrix {name!r} is required")
-    grid_shape = (len(b.components), *b.shape)
-    data["modes"] = (("mode", "component", *dims), np.ascontiguousarray(b.modes.T).reshape(k, *grid_shape))
-    data["weights"] = (("component", *dims), b.weights.reshape(grid_shape))
-    if b.eigenvalues is not None:
-        data["eigenvalues"] = (("pod_index",), b.eigenvalues)
+    if b is not None:
+        if b.k != k:
+            raise ValueError(f"{c.kind}: {b.k} POD modes for an observer of order {k}")
+        coords["component"] = list(b.components)
+        for name, v in b.coords.items():
+            coords[name] = (name, np.asarray(v))
+        grid_shape = (len(b.components), *b.shape)
+        data["modes"] = (("mode", "component", *b.dims), np.ascontiguousarray(b.modes.T).reshape(k, *grid_shape))
+        data["weights"] = (("component", *b.dims), b.weights.reshape(grid_shape))
+        if b.eigenvalues is not None:
+            data["eigenvalues"] = (("pod_index",), b.eigenvalues)
     data["sensor_x"] = (("sensor",), np.asarray(c.sensor_x, float))
     attrs = {"format": c.kind, "format_version": FORMAT_VERSION, "dt": float(c.dt),
              "equation": OBSERVER_EQUATION if c.kind == OBSERVER_FORMAT else CONTROLLER_EQUATION,
@@ -218,9 +223,8 @@ def read(path: Path | str, kind: str) -> Contents:
     version = int(ds.attrs.get("format_version", -1))
     if version != FORMAT_VERSION:
         raise ValueError(f"{path}: attribute 'format_version' is {version}, this dynobs reads {FORMAT_VERSION}")
-    for var in ("modes", "weights", "sensor_x"):
-        if var not in ds:
-            raise ValueError(f"{path}: variable {var!r} is missing")
+    if "sensor_x" not in ds:
+        raise ValueError(f"{path}: variable 'sensor_x' is missing")
     k = int(ds.sizes.get("mode", 0))
     if k < 1:
         raise ValueError(f"{path}: dimension 'mode' is missing or empty")
@@ -239,7 +243,21 @@ def read(path: Path | str, kind: str) -> Contents:
         matrices[name] = arr
     if matrices["A_s"].shape != (k, k):
         raise ValueError(f"{path}: variable 'A_s' has shape {matrices['A_s'].shape}, expected ({k}, {k})")
+    basis = _read_basis(path, ds, k) if "modes" in ds else None
+    names = {d: [str(v) for v in ds[d].values] for d in _NAME_DIMS[kind] if d in ds.coords}
+    if "dt" not in ds.attrs or not float(ds.attrs["dt"]) > 0:
+        raise ValueError(f"{path}: attribute 'dt' is missing or not > 0")
+    skip = {"format", "format_version", "dt"}
+    attrs = {key: _plain(v) for key, v in ds.attrs.items() if key not in skip}
+    attrs["path"] = str(path)
+    return Contents(kind, matrices, basis, float(ds.attrs["dt"]), names, np.asarray(ds["sensor_x"].values, float),
+                    attrs)
+
+
+def _read_basis(path: Path, ds, k: int) -> Basis:
     modes = ds["modes"]
+    if "weights" not in ds:
+        raise ValueError(f"{path}: variable 'weights' is missing (the file has 'modes')")
     if modes.dims[:2] != ("mode", "component"):
         raise ValueError(f"{path}: variable 'modes' has dimensions {modes.dims}, expected ('mode', 'component', *grid)")
     grid_dims = tuple(modes.dims[2:])
@@ -252,15 +270,7 @@ def read(path: Path | str, kind: str) -> Contents:
         raise ValueError(f"{path}: variable 'modes' or 'weights' holds NaN or Inf")
     coords = {d: np.asarray(ds[d].values) for d in grid_dims}
     eig = np.asarray(ds["eigenvalues"].values, float) if "eigenvalues" in ds else None
-    basis = Basis(phi, w, tuple(str(c) for c in ds["component"].values), tuple(modes.shape[2:]), coords, eig)
-    names = {d: [str(v) for v in ds[d].values] for d in _NAME_DIMS[kind] if d in ds.coords}
-    if "dt" not in ds.attrs or not float(ds.attrs["dt"]) > 0:
-        raise ValueError(f"{path}: attribute 'dt' is missing or not > 0")
-    skip = {"format", "format_version", "dt"}
-    attrs = {key: _plain(v) for key, v in ds.attrs.items() if key not in skip}
-    attrs["path"] = str(path)
-    return Contents(kind, matrices, basis, float(ds.attrs["dt"]), names, np.asarray(ds["sensor_x"].values, float),
-                    attrs)
+    return Basis(phi, w, tuple(str(c) for c in ds["component"].values), tuple(modes.shape[2:]), coords, eig)
 
 
 def _plain(v: Any) -> Any:

@@ -67,21 +67,29 @@ class _Saved:
         self.sensor_names = list(contents.names.get("sensor", ["s"]))
         self.sensor_x = contents.sensor_x
         self.attrs = dict(contents.attrs)
+        for a in (self.A_s, self.L, self.C, self.A_w, *contents.matrices.values()):
+            a.flags.writeable = False  # the saved model: step's buffers are built from these once
 
     @property
     def k(self) -> int:
         """Number of POD modes (the observer's order)."""
         return int(self.A_s.shape[0])
 
+    def _basis(self) -> fmt.Basis:
+        if self.basis is None:
+            raise ValueError(f"{self.attrs.get('path', 'the file')}: holds no POD modes (the run had "
+                             "tracking.observer_modes=false); the fields need them")
+        return self.basis
+
     @property
     def modes(self) -> np.ndarray:
         """Phi, (n_space, k): the POD modes as snapshot vectors (component-major, grid in C order)."""
-        return self.basis.modes
+        return self._basis().modes
 
     @property
     def weights(self) -> np.ndarray:
         """(n_space,) quadrature weights of the energy inner product."""
-        return self.basis.weights
+        return self._basis().weights
 
     @property
     def config(self) -> str:
@@ -90,28 +98,30 @@ class _Saved:
 
     def field(self, Y_e: np.ndarray) -> np.ndarray:
         """V_e = Phi Y_e on the grid (Eq. 4.2b): (k,) -> (n_component, *grid); (k, n) -> (n, n_component, *grid)."""
+        b = self._basis()
         Y_e = np.asarray(Y_e, dtype=float)
-        shape = (len(self.basis.components), *self.basis.shape)
-        V = self.basis.modes @ Y_e  # Eq. (4.2b)
+        shape = (len(b.components), *b.shape)
+        V = b.modes @ Y_e  # Eq. (4.2b)
         if Y_e.ndim == 1:
             return V.reshape(shape)
         return np.moveaxis(V.reshape(*shape, Y_e.shape[1]), -1, 0)
 
     def _mat_common(self) -> dict[str, Any]:
-        b = self.basis
         out: dict[str, Any] = {
-            "A_s": self.A_s, "L": self.L, "C": self.C, "A_w": self.A_w,
-            "modes": b.modes, "weights": b.weights[:, None], "dt": self.dt, "k": self.k,
-            "grid_shape": np.array([len(b.components), *b.shape], dtype=float),
-            "components": np.array(list(b.components), dtype=object),
-            "grid_dims": np.array(list(b.dims), dtype=object),
+            "A_s": self.A_s, "L": self.L, "C": self.C, "A_w": self.A_w, "dt": self.dt, "k": self.k,
             "sensor_name": np.array(self.sensor_names, dtype=object), "sensor_x": self.sensor_x,
             "config": self.config, "format": self.contents.kind, "format_version": fmt.FORMAT_VERSION,
         }
-        for name, v in b.coords.items():
-            out[f"coord_{name}"] = np.asarray(v, float)
-        if b.eigenvalues is not None:
-            out["eigenvalues"] = b.eigenvalues
+        b = self.basis
+        if b is not None:
+            out.update({"modes": b.modes, "weights": b.weights[:, None],
+                        "grid_shape": np.array([len(b.components), *b.shape], dtype=float),
+                        "components": np.array(list(b.components), dtype=object),
+                        "grid_dims": np.array(list(b.dims), dtype=object)})
+            for name, v in b.coords.items():
+                out[f"coord_{name}"] = np.asarray(v, float)
+            if b.eigenvalues is not None:
+                out["eigenvalues"] = b.eigenvalues
         return out
 
     def _savemat(self, path: Path | str, variables: dict[str, Any]) -> Path:
@@ -140,8 +150,9 @@ class ExportedObserver(_Saved):
         A~_s, L~ (4.3), C~ (4.6), A~_w (4.8).
     C_exact : (1, k) ndarray or None
         C~_exact (4.5) where the run knew the sensor functional.
-    basis : dynobs.export.format.Basis
-        The POD modes on the dataset's grid and their weights.
+    basis : dynobs.export.format.Basis or None
+        The POD modes on the dataset's grid and their weights (None if the run had
+        ``tracking.observer_modes=false``: then :meth:`field` raises).
     dt : float
     sensor_names : list of str
     sensor_x : (1,) ndarray
@@ -212,7 +223,8 @@ class ExportedObserver(_Saved):
         column n; a new array each call), E_e(n) = Y_e(n)^T Y_e(n) and V_e(n) = Phi Y_e(n)
         (4.2b) on the grid. Then Y_e(n+1) = A~_s Y_e(n) + L~ s(n) (Eq. 4.3), as the single
         product [A~_s L~] [Y_e(n); s(n)] into a preallocated buffer (it agrees with
-        :meth:`estimate` to rounding, ~1e-15 relative: the sum runs in another order).
+        :meth:`estimate` to rounding, ~1e-15 relative: the sum runs in another order). ``s_n``
+        is not checked, for speed: a NaN sample makes every later estimate NaN (:meth:`reset`).
         """
         now = self._now
         z, head, next_head = now
@@ -280,7 +292,10 @@ class ExportedController(_Saved):
 
     def reset(self, y0: np.ndarray | None = None) -> None:
         """Restart from Y_e = y0 (default 0)."""
-        self._y = np.zeros(self.k) if y0 is None else np.array(y0, dtype=float)
+        y = np.zeros(self.k) if y0 is None else np.array(y0, dtype=float)
+        if y.shape != (self.k,):
+            raise ValueError(f"y0 must have shape ({self.k},), got {y.shape}")
+        self._y = y
 
     def step(self, s_n: float) -> tuple[float, np.ndarray]:
         """Take s(n): return (u(n), Y_e(n)) with u(n) = K Y_e(n), and advance by (6.1)."""

@@ -27,6 +27,9 @@ class TrackingConfig:
         Stem of the project-wide results table (``<stem>.jsonl`` / ``.parquet`` / ``.csv``).
     figures : bool
         PNG figures in the run directory.
+    observer_modes : bool
+        Write the POD modes and weights into ``observer.nc`` / ``controller.nc`` (71 MB at k = 90
+        on the paper grid; the matrices alone are ~0.1 MB). Sweeps switch it off.
     """
 
     rerun: bool = True
@@ -36,6 +39,7 @@ class TrackingConfig:
     series_stride: int = 1
     results_table: str = "outputs/results"
     figures: bool = True
+    observer_modes: bool = True
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``tracking.*`` key of an invalid value."""

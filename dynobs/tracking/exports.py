@@ -39,10 +39,12 @@ def _common_attrs(cfg: RunConfig, units: str) -> dict:
 
 
 def observer_contents(cfg: RunConfig, res: ObserverResult) -> fmt.Contents:
-    """The observer (4.3) of an observer run, its POD basis on the dataset's grid and provenance."""
+    """The observer (4.3) of an observer run, its POD basis on the dataset's grid (unless
+    ``tracking.observer_modes=false``) and provenance."""
     o, learn = res.observer, res.learn
     x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
-    basis = fmt.Basis.from_grid(res.pod.pod.modes, learn.weights, learn.grid, res.pod.pod.eigenvalues)
+    basis = (fmt.Basis.from_grid(res.pod.pod.modes, learn.weights, learn.grid, res.pod.pod.eigenvalues)
+             if cfg.tracking.observer_modes else None)
     attrs = {**_common_attrs(cfg, str(learn.meta.get("units", ""))),
              "learn_content_id": learn.content_id, "test_content_id": res.test.content_id,
              "fit_energy": float(res.metrics.get("fit_energy", np.nan))}
@@ -51,10 +53,12 @@ def observer_contents(cfg: RunConfig, res: ObserverResult) -> fmt.Contents:
 
 
 def controller_contents(cfg: RunConfig, res: ControlResult) -> fmt.Contents:
-    """The controller (6.1) with its LQR gain K of a control run, its POD basis on the control window."""
+    """The controller (6.1) with its LQR gain K of a control run, its POD basis on the control window
+    (unless ``tracking.observer_modes=false``)."""
     cm = res.cmodel
     x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
-    basis = fmt.Basis.from_grid(res.pod.pod.modes, res.window.weights, res.window.grid, res.pod.pod.eigenvalues)
+    basis = (fmt.Basis.from_grid(res.pod.pod.modes, res.window.weights, res.window.grid, res.pod.pod.eigenvalues)
+             if cfg.tracking.observer_modes else None)
     attrs = {**_common_attrs(cfg, str(res.test.meta.get("units", ""))),
              "test_content_id": res.test.content_id, "objective": cfg.control.objective,
              "weight": float(cfg.control.weight), "n0": int(res.n0)}
