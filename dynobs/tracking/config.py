@@ -29,7 +29,7 @@ class TrackingConfig:
         PNG figures in the run directory.
     observer_modes : bool
         Write the POD modes and weights into ``observer.nc`` / ``controller.nc`` (71 MB at k = 90
-        on the paper grid; the matrices alone are ~0.1 MB). Sweeps switch it off.
+        on the paper grid; the matrices alone ~0.15 MB). Sweeps switch it off.
     """
 
     rerun: bool = True
