@@ -100,7 +100,7 @@ def loop_naive(obs: ExportedObserver, s: np.ndarray) -> None:
     A, L = obs.A_s, obs.L[:, 0].copy()
     y = np.zeros(obs.k)
     for x in s:
-        e = float(y @ y)  # noqa: F841
+        float(y @ y)
         y = A @ y + L * x
 
 

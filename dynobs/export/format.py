@@ -62,7 +62,8 @@ OBSERVER_FILE = "observer.nc"
 CONTROLLER_FILE = "controller.nc"
 ENGINE = "h5netcdf"  #: netCDF-4 through h5py
 
-OBSERVER_EQUATION = "Y_e(n+1) = A_s Y_e(n) + L s(n)  (Eq. 4.3); A_w = A_s + L C  (Eq. 4.8); V_e(n) = Phi Y_e(n)  (Eq. 4.2b)"
+OBSERVER_EQUATION = ("Y_e(n+1) = A_s Y_e(n) + L s(n)  (Eq. 4.3); A_w = A_s + L C  (Eq. 4.8); "
+                     "V_e(n) = Phi Y_e(n)  (Eq. 4.2b)")
 CONTROLLER_EQUATION = ("u(n) = K Y_e(n); Y_e(n+1) = A_s Y_e(n) + L s(n) + B_u u(n)  (Eq. 6.1); "
                        "A_w = A_s + L C  (Eq. 4.8)")
 CONVENTION = ("Y_e(n) is the estimate of Y(n) from s(n0), ..., s(n-1): the observer has no direct term; "
@@ -216,7 +217,8 @@ def read(path: Path | str, kind: str) -> Contents:
         with xr.open_dataset(path, engine=ENGINE) as ds:
             ds = ds.load()
     except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: not a readable netCDF-4 file ({str(exc).splitlines()[0] if str(exc) else exc!r})") from None
+        why = str(exc).splitlines()[0] if str(exc) else repr(exc)
+        raise ValueError(f"{path}: not a readable netCDF-4 file ({why})") from None
     fmt = ds.attrs.get("format")
     if fmt != kind:
         raise ValueError(f"{path}: attribute 'format' is {fmt!r}, expected {kind!r}")

@@ -351,10 +351,16 @@ def _index_of(t: np.ndarray, tt: float, dt: float) -> int:
 
 
 def load_observer(path: Path | str) -> ExportedObserver:
-    """Read ``observer.nc`` (:mod:`dynobs.export.format`); ``ValueError`` names the file, the variable and the problem."""
+    """Read ``observer.nc`` (:mod:`dynobs.export.format`).
+
+    Raises ``ValueError`` (``FileNotFoundError``) naming the file, the variable and the problem.
+    """
     return ExportedObserver(fmt.read(path, fmt.OBSERVER_FORMAT))
 
 
 def load_controller(path: Path | str) -> ExportedController:
-    """Read ``controller.nc`` (:mod:`dynobs.export.format`); ``ValueError`` names the file, the variable and the problem."""
+    """Read ``controller.nc`` (:mod:`dynobs.export.format`).
+
+    Raises ``ValueError`` (``FileNotFoundError``) naming the file, the variable and the problem.
+    """
     return ExportedController(fmt.read(path, fmt.CONTROLLER_FORMAT))
