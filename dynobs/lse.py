@@ -36,7 +36,7 @@ def array_signal_names(n: int, x_start: float, x_end: float) -> list[str]:
 
 #: the sensor layouts of §5.2 / Figure 15 of [1]: name -> (description, signals)
 LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "s": ("the observer's sensor s at x = 200", ("s",)),
+    "s": ("the observer's input sensor s", ("s",)),
     "c": ("17 sensors equispaced in [150, 950] (Fig. 15c)", tuple(array_signal_names(17, 150, 950))),
     "d": ("10 sensors equispaced in [500, 950] (Figs 14, 15d)", tuple(array_signal_names(10, 500, 950))),
     "e": ("10 sensors equispaced in [150, 600] (Fig. 15e)", tuple(array_signal_names(10, 150, 600))),

@@ -15,6 +15,7 @@ from rerun.chunk import RrdReader
 from dynobs.tracking import plot2d as P
 from dynobs.tracking.recordings import (Identity, observer_recording, run_identity, stability_recording,
                                         sweep_application_id, sweep_recording)
+from dynobs.tracking.readback import markdown_rows, read_texts
 from dynobs.tracking.rerun import RunRecording, read_recording, read_recording_info, time_quantum, timeline_name
 
 # Any warning (ours, Rerun's "RerunWarning" for a malformed batch, numpy's) fails these tests.
@@ -262,13 +263,19 @@ def test_curves_keep_their_data_and_leave_the_frame_out(tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def gl_result(tmp_path_factory):
+def gl_cache(tmp_path_factory) -> Path:
+    """One data cache for the Ginzburg–Landau tasks of this module."""
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def gl_result(gl_cache):
     """One Ginzburg–Landau observer task (seconds), with fields at three instants."""
     from dynobs.pipeline import run_observer_task
     from dynobs.run import prepare
     from tests.conftest import compose
 
-    cache = tmp_path_factory.mktemp("cache")
+    cache = gl_cache
     cfg, _, plan = prepare(compose(["solver=ginzburg_landau", f"data.cache_dir={cache}",
                                     "validation.fields_at=[110,200,300]"]))
     return cfg, run_observer_task(cfg, plan)
@@ -318,7 +325,10 @@ def test_a_sweep_job_writes_signals_only_under_the_sweeps_id(gl_result, tmp_path
     assert (info.application_id, info.name) == ("dynobs sweep 12-00-00_fig10_k_abc123", "pod.k=12 ident.section=3")
     assert set(info.rows) == {"signals/s", "observer/energy/true", "observer/energy/estimated", "observer/cp/true",
                               "observer/cp/estimated", "observer/phase", "metrics/observer", "metrics/all"}
-    assert any(n.startswith("sweep.rrd: FIT of E") for n in info.view_names)  # room for the sweep's curves
+    # the jobs' layout holds only what a job logs (no view waits for sweep.rrd's entities), and sweep.rrd
+    # has a layout of its own under an application id of its own
+    assert not any(n and n.startswith("sweep.rrd") for n in info.view_names)
+    assert sweep_application_id(sweep_dir, summary=True) not in (info.application_id, "")
     full = observer_recording(cfg, res, tmp_path / "full.rrd", run_identity(tmp_path, "observer"))
     assert (job / "run.rrd").stat().st_size < 0.7 * full.stat().st_size
 
@@ -364,3 +374,87 @@ def test_stability_recording_draws_figures_2_and_3(tmp_path: Path) -> None:
     (lo,) = [c.to_record_batch() for c in reader.stream() if c.entity_path == "/stability/neutral_curve/branch_I"]
     np.testing.assert_allclose(lo.column("y").to_pylist()[0], a.omega_lo_curve)
     assert any(n.startswith("Fig. 2: neutral curve") for n in info.view_names)
+
+
+# ---- every row of every table a recording builds has a value -------------------------------------------------
+
+
+def _empty_cells(path: Path) -> dict[str, list[list[str]]]:
+    """Per text document of the recording, its table rows with a cell that is empty or says nothing."""
+    nothing = {"", "—", "–", "None", "nan", "NaN"}
+    out = {}
+    for entity, text in read_texts(path).items():
+        bad = [row for row in markdown_rows(text) if any(c in nothing for c in row)]
+        if bad:
+            out[entity] = bad
+    return out
+
+
+def test_observer_recording_tables_have_every_value(gl_result, tmp_path: Path) -> None:
+    cfg, res = gl_result
+    path = observer_recording(cfg, res, tmp_path / "run.rrd", run_identity(tmp_path, "observer", "ginzburg_landau"))
+    texts = read_texts(path)
+    assert {"metrics/observer", "metrics/all"} <= set(texts)
+    rows = markdown_rows(texts["metrics/observer"])
+    assert [r[0] for r in rows][:2] == ["FIT E, %", "FIT y₁, %"] and all(len(r) == 2 for r in rows)
+    assert _empty_cells(path) == {}
+    # the sensor is named as this flow's, not the boundary layer's wall shear
+    assert any("input sensor s (Re q averaged over a Gaussian" in (n or "") for n in read_recording_info(path).view_names)
+    assert not any("wall shear" in (n or "") for n in read_recording_info(path).view_names)
+
+
+@pytest.fixture(scope="module")
+def gl_control(gl_cache):  # ~20 s: its own learning data and the true system's LQG
+    """The control task on the Ginzburg–Landau flow, with the true system's LQG as reference (seconds)."""
+    from dynobs.pipeline_control import run_control_task
+    from dynobs.run import prepare
+    from tests.conftest import compose
+
+    cfg, _, plan = prepare(compose(["experiment=control", "solver=ginzburg_landau", f"data.cache_dir={gl_cache}"]))
+    return cfg, run_control_task(cfg, plan)
+
+
+@pytest.mark.slow
+def test_control_recording_closed_loop_table_reads_the_metrics_the_task_writes(gl_control, tmp_path: Path) -> None:
+    from dynobs.tracking.recordings.control import control_recording, numbers_rows
+
+    cfg, res = gl_control
+    assert res.reference is not None  # the Ginzburg–Landau flow knows its true system
+    path = control_recording(cfg, res, tmp_path / "run.rrd", run_identity(tmp_path, "control"))
+    rows = markdown_rows(read_texts(path)["metrics/control"])
+    assert [r[0] for r in rows] == [label for label, _ in numbers_rows(res)]
+    assert len(rows) == 8  # the loop's four, the identification's FIT, the true-system LQG's three
+    assert _empty_cells(path) == {}
+    shown = {r[0]: float(r[1]) for r in rows}
+    assert shown["FIT E, identification (both inputs), %"] == pytest.approx(res.metrics["fit_energy_both"], rel=1e-3)
+    assert shown["true-system LQG: energy reduction, %"] == pytest.approx(res.metrics["ref_energy_reduction"], rel=1e-3)
+
+
+@pytest.mark.slow
+def test_compare_recording_tables_have_every_value_and_keep_their_columns(gl_cache, tmp_path: Path) -> None:
+    from dynobs.compare.task import run_compare_task
+    from dynobs.run import prepare
+    from dynobs.tracking.recordings.compare import compare_recording
+    from tests.conftest import compose
+
+    cfg, _, plan = prepare(compose(["experiment=compare_gl", f"data.cache_dir={gl_cache}", "galerkin.k_study=[4]",
+                                    "galerkin.stride_study=[2]", "galerkin.length_study=[]", "compare.q_study.q=[1,10]",
+                                    "compare.estimators.lse_delay_s.q=20"]))
+    res = run_compare_task(cfg, plan)
+    path = compare_recording(cfg, res, tmp_path / "run.rrd", run_identity(tmp_path, "compare"))
+    texts = read_texts(path)
+    assert _empty_cells(path).keys() <= {"compare/table", "compare/galerkin_study", "compare/q_study_table"}
+    fits = markdown_rows(texts["compare/summary"])
+    assert [r[0] for r in fits] == [r["estimator"] for r in res.table] and _empty_cells(path).get("compare/summary") is None
+    # a criterion that holds "|" keeps its words: the claims are a list, each criterion whole
+    piped = [c for c in res.claims if "|" in c["criterion"]]
+    assert piped and all(c["criterion"] in texts["compare/claims"] for c in piped)
+    assert texts["compare/claims"].count("- **") == len(res.claims)
+
+
+def test_markdown_tables_escape_a_pipe_inside_a_cell() -> None:
+    from dynobs.tracking.recordings.compare import records_markdown
+
+    rows = [{"claim": "comparable", "criterion": "|FIT difference| <= 10", "verdict": True}]
+    (cells,) = markdown_rows(records_markdown(rows))
+    assert cells == ["comparable", "|FIT difference| <= 10", "True"]

@@ -2,14 +2,21 @@
 
     python tools/rrd_screenshots.py RUN_DIR/run.rrd --out shots/ [--wait 25] [--size 1280x800]
     python tools/rrd_screenshots.py SWEEP_DIR/sweep.rrd SWEEP_DIR/*/run.rrd --out shots/ --name sweep
+    python tools/rrd_screenshots.py SWEEP_DIR/sweep.rrd SWEEP_DIR/*/run.rrd --out shots/ --name sweep \
+        --select sweep-SWEEP_NAME 0-a1b2c3        # one screenshot per recording id (or file)
+    python tools/rrd_screenshots.py A/run.rrd B/run.rrd --out shots/ --each   # one screenshot per file
 
 Serves the files with the installed Rerun CLI (``rerun --serve-web --bind 127.0.0.1``: a
 gRPC server holding the recordings and an HTTP server for the web viewer, both on
 local ports chosen here), opens the viewer in a headless Chromium driven by
 Playwright, waits for it to load and draw, and saves a PNG of the whole page. With
-several files the viewer opens on the first recording it receives; ``--select``
-clicks further recordings in the viewer's recording list (by their recording id) and
-saves one screenshot each.
+several files the viewer opens on the first recording it receives.
+
+Selecting a recording. The viewer draws everything, its recording list included, on
+one canvas: the page has no text to click. So ``--select`` (recording ids, read from
+each file with Rerun's own reader, or file paths) and ``--each`` (every file) serve
+each selected recording *alone*, in a viewer instance of its own, and shoot it
+(``<name>_<recording id>.png``). Each PNG's path is printed as soon as it is written.
 
 Requirements (not installed by the project): Debian's ``chromium`` package
 (``apt-get install -y chromium``) and ``pip install playwright``; the browser is the
@@ -17,7 +24,7 @@ system one (``executable_path``), so ``playwright install`` is never needed. Chr
 draws WebGL with its software rasteriser (SwiftShader), hence the long default wait.
 
 Exit status: 0 if every screenshot was saved, 1 otherwise (the viewer's log is
-printed to stderr).
+printed to stderr, after the paths of the PNGs already saved).
 """
 
 from __future__ import annotations
@@ -107,18 +114,53 @@ def settle_and_shoot(page, cdp, path: Path, wait: float, timeout: float, *, n_sa
     return path
 
 
-def screenshots(files: list[Path], out: Path, name: str, *, wait: float, timeout: float, width: int,
-                height: int, select: list[str]) -> list[Path]:
-    """Serve ``files``, load them in Chromium and save ``<out>/<name>.png`` (+ one per ``select``)."""
+def recording_ids(path: Path) -> list[str]:
+    """The recording ids of the recording stores in ``path`` (Rerun's own reader)."""
+    from rerun.chunk import RrdReader
+
+    return [str(r.recording_id) for r in RrdReader(path).recordings()]
+
+
+def pick(files: list[Path], select: list[str]) -> list[tuple[str, Path]]:
+    """(label, file) per entry of ``select``: a recording id held by one of ``files``, or one of the files.
+
+    Raises
+    ------
+    SystemExit
+        If an entry matches neither, listing the recording ids there are.
+    """
+    ids = {rid: f for f in files for rid in recording_ids(f)}
+    by_path = {str(f): f for f in files} | {str(f.resolve()): f for f in files}
+    out = []
+    for sel in select:
+        if sel in ids:
+            out.append((sel, ids[sel]))
+        elif sel in by_path or str(Path(sel).resolve()) in by_path:
+            f = by_path.get(sel) or by_path[str(Path(sel).resolve())]
+            out.append((label_of(f), f))
+        else:
+            raise SystemExit(f"error: --select {sel!r} is neither a recording id of the files nor one of them; "
+                             f"recording ids: {', '.join(sorted(ids))}")
+    return out
+
+
+def label_of(path: Path) -> str:
+    """A PNG suffix for one file: its first recording id, else its parent directory's name."""
+    try:
+        rid = recording_ids(path)
+    except Exception:  # noqa: BLE001  (a label only)
+        rid = []
+    return (rid[0] if rid else path.resolve().parent.name).replace("/", "_").replace(" ", "_")
+
+
+def shoot_served(files: list[Path], png: Path, *, wait: float, timeout: float, width: int, height: int,
+                 chromium: str) -> Path:
+    """Serve ``files`` in a viewer instance of their own, load it in Chromium, save ``png``."""
     from playwright.sync_api import sync_playwright
 
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        raise SystemExit("error: no 'chromium' on PATH (apt-get install -y chromium)")
     grpc_port, web_port = free_port(), free_port()
     log = tempfile.TemporaryFile(mode="w+")
     proc = serve(files, grpc_port, web_port, log)
-    saved: list[Path] = []
     try:
         wait_for_port(web_port, 30)
         wait_for_port(grpc_port, 30)
@@ -128,10 +170,7 @@ def screenshots(files: list[Path], out: Path, name: str, *, wait: float, timeout
             page = browser.new_page(viewport={"width": width, "height": height})
             page.goto(url)
             cdp = page.context.new_cdp_session(page)
-            saved.append(settle_and_shoot(page, cdp, out / f"{name}.png", wait, timeout))
-            for rec in select:
-                page.get_by_text(rec, exact=True).first.click()
-                saved.append(settle_and_shoot(page, cdp, out / f"{name}_{rec}.png", min(wait, 10), timeout))
+            settle_and_shoot(page, cdp, png, wait, timeout)
             browser.close()
     except BaseException:
         stop(proc)
@@ -139,6 +178,31 @@ def screenshots(files: list[Path], out: Path, name: str, *, wait: float, timeout
         print(log.read(), file=sys.stderr)
         raise
     stop(proc)
+    return png
+
+
+def screenshots(files: list[Path], out: Path, name: str, *, wait: float, timeout: float, width: int,
+                height: int, select: list[str], each: bool = False, on_saved=print) -> list[Path]:
+    """Serve ``files`` together and save ``<out>/<name>.png``; then each selected recording alone.
+
+    ``select`` (recording ids or files) and ``each`` (every file) give one more PNG per
+    recording, ``<out>/<name>_<label>.png``, each from a viewer that holds only it.
+    ``on_saved`` is called with each PNG's path as soon as it is written.
+    """
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        raise SystemExit("error: no 'chromium' on PATH (apt-get install -y chromium)")
+    alone = pick(files, select) if select else []
+    if each:
+        alone += [(label_of(f), f) for f in files if f not in {p for _, p in alone}]
+    kw = dict(wait=wait, timeout=timeout, width=width, height=height, chromium=chromium)
+    saved: list[Path] = []
+    if not alone or len(files) > 1:
+        saved.append(shoot_served(files, out / f"{name}.png", **kw))
+        on_saved(saved[-1])
+    for label, f in alone:
+        saved.append(shoot_served([f], out / f"{name}_{label}.png", **kw))
+        on_saved(saved[-1])
     return saved
 
 
@@ -151,7 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=300.0,
                     help="seconds to wait, after --wait, for the picture to stop changing")
     ap.add_argument("--size", default="1280x800", help="viewport WIDTHxHEIGHT in CSS pixels")
-    ap.add_argument("--select", nargs="*", default=[], help="recording ids to click and shoot as well")
+    ap.add_argument("--select", nargs="*", default=[],
+                    help="recording ids (or files) to shoot as well, each served alone in a viewer of its own")
+    ap.add_argument("--each", action="store_true", help="shoot every file alone as well (one viewer each)")
     args = ap.parse_args(argv)
     missing = [str(f) for f in args.files if not f.is_file()]
     if missing:
@@ -164,9 +230,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
     name = args.name or args.files[0].resolve().parent.name
-    for path in screenshots(args.files, args.out, name, wait=args.wait, timeout=args.timeout, width=width, height=height,
-                            select=args.select):
-        print(path)
+    screenshots(args.files, args.out, name, wait=args.wait, timeout=args.timeout, width=width, height=height,
+                select=args.select, each=args.each, on_saved=lambda p: print(p, flush=True))
     return 0
 
 

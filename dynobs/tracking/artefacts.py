@@ -13,6 +13,7 @@ from dynobs.data.cache import write_json_atomic
 
 from . import figures as F
 from . import recordings
+from .describe import fixed_parameters, flow_words
 from .report import observer_numbers, stability_numbers, sweep_numbers, write_report
 
 if TYPE_CHECKING:
@@ -91,8 +92,8 @@ def write_sweep_artefacts(sweep_dir: Path, df: pd.DataFrame, summary: pd.DataFra
 
     if len(keys) == 1 and "fit_energy_mean" in summary and summary["fit_energy_mean"].notna().any():
         name = keys[0].split(".")[-1]
-        F.save(plot_fig10(summary, keys[0]), sweep_dir / f"fig10_{name}.png")
-    ident = recordings.Identity(recordings.sweep_application_id(sweep_dir), f"sweep-{sweep_dir.name}",
+        F.save(plot_fig10(summary, keys[0], fixed=fixed_parameters(df, keys)), sweep_dir / f"fig10_{name}.png")
+    ident = recordings.Identity(recordings.sweep_application_id(sweep_dir, summary=True), f"sweep-{sweep_dir.name}",
                                 f"sweep {sweep_dir.name}", {"sweep_dir": str(sweep_dir), "swept": " ".join(keys)})
     try:
         recordings.sweep_recording(sweep_dir / "sweep.rrd", df, summary, keys, ident)
@@ -174,10 +175,8 @@ def _compare_figures(cfg, res, run_dir: Path) -> None:
     f14 = res.figure_estimators(14)
     if len(f14) > 1:
         F.save(fc.fig14_lse(t, truth, series(f14), window), run_dir / "fig14_lse.png")
-    from dynobs.lse import LAYOUTS
-
-    titles = {n: f"{n} ({res.configs[n].kind}): " + (LAYOUTS[res.configs[n].layout][0] if res.configs[n].layout in LAYOUTS
-                                                       else " ".join(res.estimates[n].sensors)) for n in res.estimates}
+    titles = {n: fc.estimator_title(n, res.configs[n].kind, _layout_words(cfg, res.configs[n].layout, res.estimates[n]),
+                                    res.configs[n].q) for n in res.estimates}
     titles["simulation"] = "simulation"
     f15 = ["simulation"] + res.figure_estimators(15)
     letters = {"simulation": "a", res.pick("observer", "s"): "b", **{res.pick("lse", lay): let for lay, let in
@@ -197,6 +196,17 @@ def _compare_figures(cfg, res, run_dir: Path) -> None:
                  for n in (res.pick("observer", "s"), res.pick("galerkin_kalman"), res.pick("true_kalman"))
                  if n is not None}
         F.save(fc.fig_q_study(res.q_study, lines), run_dir / "fig_q_study.png")
+
+
+def _layout_words(cfg, layout: str, estimate=None) -> str:
+    """A sensor layout in words: :data:`dynobs.lse.LAYOUTS`'s description, the sensor s with what and where it is."""
+    from dynobs.lse import LAYOUTS
+
+    if layout == "s":
+        return f"s ({flow_words(cfg.solver, cfg.solver.name).sensor_s})"
+    if layout in LAYOUTS:
+        return LAYOUTS[layout][0]
+    return " ".join(getattr(estimate, "sensors", ()) or (layout,))
 
 
 def _markdown(rows: list, columns) -> list[str]:
@@ -238,7 +248,7 @@ def write_compare_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
     for r in res.table:
         needs.setdefault(r["requires"], []).append(r["estimator"])
     notes += ["", "What building each needs: " + "; ".join(f"{', '.join(v)}: {k}" for k, v in needs.items()) + ".",
-              "Sensors of each layout: " + "; ".join(f"{lay}: {desc}" for lay, (desc, _) in LAYOUTS.items()
+              "Sensors of each layout: " + "; ".join(f"{lay}: {_layout_words(cfg, lay)}" for lay in LAYOUTS
                                                       if any(r["layout"] == lay for r in res.table)) + ".", ""]
     if res.claims:
         notes += ["### The statements of §5, checked (criteria in dynobs.compare.claims)", ""]

@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import logging
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -168,6 +169,43 @@ def read_recording_info(path: Path | str) -> RecordingInfo:
         rows=dict(sorted(rows.items())), timelines=kinds, time_range=bounds,
         ranges={e: sorted(r) for e, r in sorted(ranges.items())}, properties=props, view_names=names,
     )
+
+
+def read_texts(path: Path | str) -> dict[str, str]:
+    """The text documents (``TextDocument``, e.g. the metrics tables) of an .rrd file: entity -> text.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        As :func:`read_recording_info`.
+    """
+    read_recording_info(path)  # the same checks and errors
+    out: dict[str, str] = {}
+    reader = RrdReader(Path(path))
+    for chunk in reader.stream(store=reader.recordings()[0]):
+        batch = chunk.to_record_batch()
+        if "TextDocument:text" in batch.schema.names:
+            texts = [t for t in _first(batch, "TextDocument:text") if t is not None]
+            if texts:
+                out[chunk.entity_path.lstrip("/")] = str(texts[-1])
+    return out
+
+
+def markdown_rows(text: str) -> list[list[str]]:
+    """The body rows of the Markdown tables in ``text``, split into cells (``\\|`` is a ``|`` inside a cell).
+
+    The header row and the alignment row of each table are left out.
+    """
+    def align(line: str) -> bool:
+        return line.lstrip().startswith("|") and "-" in line and set(line.replace("|", "").strip()) <= set(":- ")
+
+    rows: list[list[str]] = []
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        if not line.lstrip().startswith("|") or align(line) or (i + 1 < len(lines) and align(lines[i + 1])):
+            continue  # not a table, an alignment row, or the header above one
+        rows.append([c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]])
+    return rows
 
 
 def read_recording(path: Path | str) -> dict[str, int]:

@@ -29,6 +29,8 @@ import pandas as pd
 from dynobs.data.cache import write_text_atomic
 from dynobs.paper import PAPER, Published
 
+from .describe import flow_words
+
 #: the report's rows in order, and the command that computes each
 ROWS: tuple[tuple[str, str], ...] = (
     ("re_crit", "python -m dynobs.run experiment=stability"),
@@ -95,12 +97,95 @@ def sweep_numbers(summary: pd.DataFrame, key: str, source: str) -> dict:
     return {} if v is None else {name: (v, source)}
 
 
+#: published ranges (the paper gives a value inside a range): a number inside is scored "within range"
+PAPER_RANGES: dict[str, tuple[float, float]] = {"k_plateau": (40.0, 50.0)}  # §4.6, Fig. 10(b): "k = 40-50"
+
+#: captions of the figures, by the start of their file name, in the paper's order
+CAPTIONS: tuple[tuple[str, str], ...] = (
+    ("fig02", "Fig. 2: neutral curve of the local stability analysis, ω against x (§2.2)."),
+    ("fig03", "Fig. 3: dispersion relation and group velocity at the stations (§2.2)."),
+    ("fig05", "Fig. 5(a): POD eigenvalues λᵢ/λ₁ of the learning snapshots (§4.2)."),
+    ("fig06", "Fig. 6: power spectrum of the input sensor s and the Nyquist frequency of Δt (§4.3)."),
+    ("fig07", "Fig. 7: the learning data, s and the POD coefficients y₁, y₁₀ (§4.3)."),
+    ("fig08", "Fig. 8: validation on the testing run: s, E against Ẽ, y₁, y₁₀, c_p, simulation (black) and "
+              "observer (red); the FIT window shaded (§4.5)."),
+    ("fig09", "Fig. 9: the field at a few instants, simulated and recovered from s by the observer (4.2b), "
+              "one colour scale (§4.5)."),
+    ("fig10_n_snap", "Fig. 10(a): validation FIT of E against N_snap, mean ± std over the learning sections (§4.6)."),
+    ("fig10_k", "Fig. 10(b): validation FIT of E against k, mean ± std over the learning sections (§4.6)."),
+    ("fig10", "Fig. 10: validation FIT of E against the swept parameter (§4.6)."),
+    ("fig11", "Fig. 11: relative error of s against C̃Y with the number of POD modes (§4.6)."),
+    ("fig12", "Fig. 12: local energy of selected POD modes along x, the sensor s marked (§4.6)."),
+    ("fig13_galerkin", "Fig. 13: y₁, y₁₀ and E from s: identified and Galerkin–Kalman observers (§5.1)."),
+    ("fig13_impulse", "Fig. 13 (as in its caption): responses to a unit pulse of s (§5.1)."),
+    ("fig14", "Fig. 14: E, y₁, y₁₀, y₂₀: simulation, observer and LSE (§5.2)."),
+    ("fig15_fields_other", "Beside Fig. 15: the same instant from the other estimators (§5)."),
+    ("fig15", "Fig. 15: the field at one instant from the simulation and each estimator, one colour scale (§5.2)."),
+    ("fig_galerkin", "§3.3: the Galerkin–Kalman observer's FIT of E and the stability of its model."),
+    ("fig_q_study", "Past the paper: FIT of E of the time-delay LSE against q."),
+    ("fig_lse_sweep", "Past the paper: the LSE sweep, FIT of E against q."),
+    ("fig16_control", "Fig. 16: E(t) uncontrolled and controlled, u(t), s(t), c_p(t) (§6)."),
+    ("fig16_fields", "Beside Fig. 16: the field uncontrolled and controlled at a few instants (§6)."),
+    ("verify", "Solver verification."),
+)
+
+
+def _caption(path: Path) -> tuple[int, str]:
+    """(position in the paper's order, caption) of a figure file; unknown files last, captioned by name."""
+    stem = Path(path).stem
+    for i, (start, caption) in enumerate(CAPTIONS):
+        if stem.startswith(start):
+            return i, caption
+    return len(CAPTIONS), stem
+
+
+def figure_lines(figures: list[Path], report_dir: Path) -> list[str]:
+    """Markdown of the figures in the paper's order, each with its caption and the file it is (path
+    relative to the report, so two runs' ``fig16_control.png`` stay apart)."""
+    order = sorted(range(len(figures)), key=lambda i: (_caption(figures[i])[0], i))
+    lines: list[str] = []
+    for i in order:
+        rel = os.path.relpath(figures[i], report_dir)
+        caption = _caption(figures[i])[1]
+        lines += [f"![{rel}]({rel})", "", f"*{caption}* (`{rel}`)", ""]
+    return lines
+
+
+def _percent(pub: Published) -> bool:
+    return pub.what.rstrip().endswith("(%)")
+
+
+def difference(key: str, pub: Published, ours: float) -> str:
+    """Ours against the paper's value: points for percentages, relative % otherwise, "within range" inside
+    a published range (:data:`PAPER_RANGES`)."""
+    paper = float(pub.value)
+    if key in PAPER_RANGES:
+        lo, hi = PAPER_RANGES[key]
+        if lo <= ours <= hi:
+            return f"within the paper's range {lo:g}–{hi:g}"
+        edge = lo if ours < lo else hi
+        return f"{ours - edge:+.3g} outside the paper's range {lo:g}–{hi:g}"
+    if _percent(pub):
+        return f"{ours - paper:+.2f} points"
+    return f"{100 * (ours - paper) / paper:+.1f}%"
+
+
+def _flow_sentence(solver_name: str, flow: str | None) -> str:
+    """What our flow is: ``flow`` (e.g. from :func:`dynobs.tracking.describe.flow_words`) or the solver's."""
+    if flow is None:
+        flow = flow_words(None, solver_name).flow
+    return f"Ours: {flow}"
+
+
 def write_report(path: Path | str, numbers: Numbers, *, title: str, solver_name: str = "blasius",
-                 figures: list[Path] | None = None, notes: list[str] | None = None) -> Path:
+                 figures: list[Path] | None = None, notes: list[str] | None = None, flow: str | None = None) -> Path:
     """Write ``report.md`` at ``path`` (atomically) from ``numbers``: key -> (ours, source).
 
     Only the boundary layer (``solver_name="blasius"``) is compared with the paper; for
-    another flow the paper column is left empty.
+    another flow the paper column is left empty. Differences of percentages are in
+    points; a number inside a range the paper gives is "within range". Figures follow
+    in the paper's order, each with a caption. ``flow`` says what our flow is (default:
+    the first line of the solver's docstring).
     """
     path = Path(path)
     paper_flow = solver_name == "blasius"
@@ -112,8 +197,10 @@ def write_report(path: Path | str, numbers: Numbers, *, title: str, solver_name:
            "they are not compared here.")
         + " Paper: Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014). "
         "Its values refer to its boundary layer (Nek5000, steady Navier–Stokes base flow; "
-        "forcing amplitude and spread not given); ours use the Blasius similarity base flow and the "
-        "forcing documented in the solver config.",
+        "forcing amplitude and spread not given). " + _flow_sentence(solver_name, flow)
+        + "; the forcing as documented in the solver config.",
+        "",
+        "Difference: ours minus the paper's, in points for percentages, relative otherwise.",
         "",
         "| quantity | where | paper | ours | difference | source |",
         "|---|---|---|---|---|---|",
@@ -121,19 +208,19 @@ def write_report(path: Path | str, numbers: Numbers, *, title: str, solver_name:
     for key, how in ROWS:
         pub = PAPER.get(key) or OURS_ONLY[key]
         paper = pub.value if paper_flow else None
+        shown = _fmt(paper) if key not in PAPER_RANGES or not paper_flow else "{:g}–{:g}".format(*PAPER_RANGES[key])
         if key not in numbers:
             if not paper_flow:
                 continue
-            lines.append(f"| {pub.what} | {pub.where} | {_fmt(paper)} | — | not computed | `{how}` |")
+            lines.append(f"| {pub.what} | {pub.where} | {shown} | — | not computed | `{how}` |")
             continue
         v, src = numbers[key]
-        diff = "" if paper is None or v is None else f"{100 * (float(v) - paper) / paper:+.1f}%"
-        lines.append(f"| {pub.what} | {pub.where} | {_fmt(paper)} | {_fmt(v)} | {diff} | {src} |")
+        diff = "" if paper is None or v is None else difference(key, pub, float(v))
+        lines.append(f"| {pub.what} | {pub.where} | {shown} | {_fmt(v)} | {diff} | {src} |")
     if notes:
         lines += ["", *notes]
     if figures:
-        lines += ["", "## Figures", ""]
-        lines += [f"![{Path(f).name}]({os.path.relpath(f, path.parent)})" for f in figures]
+        lines += ["", "## Figures", ""] + figure_lines(list(figures), path.parent)
     write_text_atomic(path, "\n".join(lines) + "\n")
     return path
 

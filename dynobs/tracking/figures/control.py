@@ -11,6 +11,8 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from dynobs.data import SnapshotGrid
 
+from ..describe import field_label
+
 from . import new_figure
 
 OPEN = dict(color="tab:red", lw=0.7, label="uncontrolled")
@@ -53,7 +55,8 @@ def fig16_control(t: np.ndarray, E_open: np.ndarray, E_closed: np.ndarray, u: np
 
 
 def control_fields(grid: SnapshotGrid, times, open_fields, closed_fields):
-    """The first component (streamwise velocity) open vs closed loop at a few instants."""
+    """The first component (streamwise velocity) open vs closed loop at a few instants, on one colour scale
+    (±max of the uncontrolled field over the instants) shown by a colour bar; 1-D fields as curves."""
     n = len(times)
     if len(grid.shape) == 1:
         fig = new_figure((8, 2.2 * n))
@@ -62,19 +65,27 @@ def control_fields(grid: SnapshotGrid, times, open_fields, closed_fields):
             ax.plot(grid.coords["x"], grid.to_fields(a)[0], color=OPEN["color"], label=OPEN["label"])
             ax.plot(grid.coords["x"], grid.to_fields(b)[0], color=CLOSED["color"], label=CLOSED["label"])
             ax.set_title(f"t = {tt:g}")
+            ax.set_ylabel(field_label(grid.components[0]))
         axes[0].legend(fontsize=8)
         axes[-1].set_xlabel("x")
         return fig
-    fig = new_figure((11, 2.2 * n))
-    axes = fig.subplots(n, 2, squeeze=False)
+    fig = new_figure((11, 2.0 * n + 0.9))
+    axes = fig.subplots(n, 2, squeeze=False, sharex=True, sharey=True)
     x, y = grid.coords["x"], grid.coords["y"]
-    for i, (tt, a, b) in enumerate(zip(times, open_fields, closed_fields)):
-        fa, fb = grid.to_fields(a)[0], grid.to_fields(b)[0]
-        lim = float(np.abs(fa).max()) or 1.0
-        for ax, f, what in ((axes[i, 0], fa, "uncontrolled"), (axes[i, 1], fb, "controlled")):
-            ax.pcolormesh(x, y, f, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
+    comp = grid.components[0]
+    opens = [grid.to_fields(a)[0] for a in open_fields]
+    lim = max(float(np.nanmax(np.abs(f))) for f in opens) or 1.0  # one scale: the uncontrolled flow's
+    mesh = None
+    for i, (tt, fa, b) in enumerate(zip(times, opens, closed_fields)):
+        for ax, f, what in ((axes[i, 0], fa, "uncontrolled"), (axes[i, 1], grid.to_fields(b)[0], "controlled")):
+            mesh = ax.pcolormesh(x, y, f, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
             ax.set_ylim(0, min(float(y.max()), 10.0))
-            ax.set_title(f"u, t = {tt:g}, {what} (same colour scale)")
+            ax.set_title(f"{comp} at t = {tt:g}, {what}", fontsize=9)
+        axes[i, 0].set_ylabel("y")
+    for ax in axes[-1]:
+        ax.set_xlabel("x")
+    fig.colorbar(mesh, ax=axes, orientation="horizontal", fraction=0.06, pad=0.12 / n, aspect=50,
+                 label=f"{comp} (one scale for all panels: ±{lim:.3g}, the uncontrolled flow's largest)")
     return fig
 
 

@@ -2,11 +2,13 @@
 
 Application ids. The Rerun viewer keeps one layout (blueprint) per application id,
 so the id says which layout a recording needs: ``dynobs observer <solver>``,
-``dynobs stability``, ``dynobs verify_solver``; every job of a Hydra multirun and
-the sweep's own ``sweep.rrd`` share ``dynobs sweep <sweep directory name>`` (and a
-layout that holds both), so ``rerun <sweep>/sweep.rrd <sweep>/*/run.rrd`` lists the
-whole sweep under one heading, one recording per job named by the overrides that
-distinguish it (``pod.k=20 ident.section=3``).
+``dynobs stability``, ``dynobs verify_solver``; every job of a Hydra multirun shares
+``dynobs sweep <sweep directory name>`` (one layout: the job's signals and numbers),
+one recording per job named by the overrides that distinguish it (``pod.k=20
+ident.section=3``), and the sweep's own ``sweep.rrd`` is ``dynobs sweep <sweep
+directory name> · summary`` (its own layout: Figure 10 and the tables). So
+``rerun <sweep>/sweep.rrd <sweep>/*/run.rrd`` lists the summary and the jobs under two
+neighbouring headings, and whichever is selected fills every view of its layout.
 """
 
 from __future__ import annotations
@@ -56,9 +58,9 @@ def job_name(overrides: str, common: Sequence[str] = ()) -> str:
     return " ".join(keep)
 
 
-def sweep_application_id(sweep_dir: Path) -> str:
-    """The application id shared by a sweep's jobs and its ``sweep.rrd``."""
-    return f"dynobs sweep {Path(sweep_dir).name}"
+def sweep_application_id(sweep_dir: Path, *, summary: bool = False) -> str:
+    """The application id shared by a sweep's jobs, or (``summary=True``) that of its ``sweep.rrd``."""
+    return f"dynobs sweep {Path(sweep_dir).name}" + (" · summary" if summary else "")
 
 
 def run_identity(run_dir: Path, task: str, solver: str | None = None) -> Identity:
@@ -95,24 +97,48 @@ def fmt(v: Any) -> str:
     return str(v)
 
 
+def escape_cell(text: str) -> str:
+    """``text`` for a cell of a Markdown table: ``|`` escaped (GFM), line breaks as spaces."""
+    return str(text).replace("\\|", "|").replace("|", "\\|").replace("\n", " ")
+
+
 def metrics_table(rows: Sequence[tuple[str, Any]], *, header: tuple[str, str] = ("", "")) -> str:
     """A two-column markdown table from (label, value) pairs (values formatted by :func:`fmt`)."""
     lines = [f"| {header[0]} | {header[1]} |", "|:--|--:|"]
-    lines += [f"| {label} | {fmt(v)} |" for label, v in rows]
+    lines += [f"| {escape_cell(label)} | {escape_cell(fmt(v))} |" for label, v in rows]
     return "\n".join(lines)
 
 
+def _has_value(v: Any) -> bool:
+    return v is not None and not (isinstance(v, (float, np.floating)) and not np.isfinite(v))
+
+
 def all_metrics_table(metrics: Mapping[str, Any]) -> str:
-    """Every metric of a run, by key."""
-    return metrics_table(sorted(metrics.items()), header=("metric", "value"))
+    """Every metric of a run with a value, by key; those without one (None: it does not apply, e.g. FIT y₂₀ at
+    k < 20; NaN or inf) named in a line below the table."""
+    table = metrics_table(sorted((k, v) for k, v in metrics.items() if _has_value(v)), header=("metric", "value"))
+    none = sorted(k for k, v in metrics.items() if not _has_value(v))
+    return table + (f"\n\nWithout a value (not applicable, NaN or infinite): {', '.join(none)}." if none else "")
+
+
+def axis_note(timeline: str) -> str:
+    """What the x axis of a series view reads, in flow units: ``"x: t"`` or ``"x: 10 t"`` (timeline ``t×10``)."""
+    factor = timeline.partition("×")[2]
+    return f"x: {factor} t" if factor else "x: t"
 
 
 def series_view(name: str, entities: Sequence[str], t_range: tuple[int, int], *, timeline: str,
-                legend: bool = True) -> rrb.TimeSeriesView:
-    """A TimeSeriesView of exactly ``entities``, opening on the whole record ``t_range`` (indices)."""
+                legend: bool = True, y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
+    """A TimeSeriesView of exactly ``entities``, opening on the whole record ``t_range`` (indices).
+
+    Its name ends with what the x axis reads (:func:`axis_note`), since the viewer labels
+    a sequence timeline by its indices; ``y_range`` fixes the y axis (e.g. to the
+    simulation's range when an estimator's start-up would flatten every curve).
+    """
     return rrb.TimeSeriesView(
-        origin="/", contents=["/" + e.strip("/") for e in entities], name=name,
+        origin="/", contents=["/" + e.strip("/") for e in entities], name=f"{name} · {axis_note(timeline)}",
         axis_x=rrb.TimeAxis(view_range=time_range(*t_range)),
+        axis_y=None if y_range is None else rrb.ScalarAxis(range=tuple(float(v) for v in y_range)),
         plot_legend=rrb.PlotLegend(corner="RightTop" if legend else None, visible=legend),
     )
 

@@ -25,7 +25,7 @@ import rerun.blueprint as rrb
 
 from .. import plot2d as P
 from ..rerun import RunRecording, time_quantum
-from .common import TRUE_STYLE, Identity, all_metrics_table, panels, pinned, playback_fps, series_view
+from .common import TRUE_STYLE, Identity, all_metrics_table, escape_cell, panels, pinned, playback_fps, series_view
 from .observer import stack_fields
 
 if TYPE_CHECKING:
@@ -38,14 +38,17 @@ ROWS = {"y1": 0, "y10": 9, "y20": 19}
 
 
 def records_markdown(rows: list, columns=None) -> str:
-    """A list of dicts as a markdown table (floats with 4 significant digits), ``columns`` (those present) or all."""
+    """A list of dicts as a markdown table (floats with 4 significant digits), ``columns`` (those present) or all.
+
+    A ``|`` inside a cell (``|FIT_E difference| <= 1``) is escaped, so the row keeps its columns.
+    """
     if not rows:
         return "(empty)"
     present = list(dict.fromkeys(k for r in rows for k in r))
     cols = present if columns is None else [c for c in columns if c in present]
 
     def cell(v) -> str:
-        return f"{v:.4g}" if isinstance(v, float) else ("" if v is None else str(v))
+        return f"{v:.4g}" if isinstance(v, float) else ("" if v is None else escape_cell(str(v)))
 
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     lines += ["| " + " | ".join(cell(r.get(c)) for c in cols) + " |" for r in rows]
@@ -62,39 +65,104 @@ def _fields(rec: RunRecording, cfg: RunConfig, res: CompareResult) -> list[rrb.V
     label = "Re q" if grid.components[0] == "re" else grid.components[0]
     vmax = max(float(np.nanmax(np.abs(grid.to_fields(f["simulation"])[0]))) for _, f in res.fields) or 1.0
     views = []
-    for root, names, what in (("compare/fields", first, "Fig. 15: simulation, observer, LSE layouts"),
-                              ("compare/fields_other", ["simulation"] + others, "the other estimators")):
+    for root, names, what in (("compare/fields", first, "Fig. 15"),
+                              ("compare/fields_other", ["simulation"] + others, "others")):
         if len(names) < 2:
             continue
-        rows = [(n, n, TRUE_STYLE[1] if j == 0 else COLOURS[(j - 1) % len(COLOURS)]) for j, n in enumerate(names)]
+        colour = {n: COLOURS[j % len(COLOURS)] for j, n in enumerate(res.validations)}  # as in the time series
+        rows = [(n, n, TRUE_STYLE[1] if n == "simulation" else colour.get(n, COLOURS[-1])) for n in names]
         bounds = stack_fields(rec, cfg, grid, root, rows, res.fields, vmax, label, height=14.0)
         for tt, _ in res.fields:
-            views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{label} at t = {tt:g} ({what}), one colour "
-                                           f"scale ±{vmax:.3g}", visual_bounds=bounds,
+            views.append(rrb.Spatial2DView(origin=f"/{root}", name=f"{what}, {label} at t = {tt:g}", visual_bounds=bounds,
                                            time_ranges=pinned(rec.timeline, int(rec.index(tt)[0]))))
     return views
 
 
 def _q_study(rec: RunRecording, res: CompareResult) -> rrb.View | None:
-    """FIT_E of the time-delay LSE against q, per layout, with the observer's FIT_E as a line."""
+    """FIT_E of the time-delay LSE against q, per layout, with the observer's FIT_E as a line; points that
+    failed (no FIT) are marked by a cross at the bottom edge, points below it by their value there."""
     pts = [r for r in res.q_study if np.isfinite(r.get("fit_energy", np.nan))]
+    failed = [r for r in res.q_study if not np.isfinite(r.get("fit_energy", np.nan))]
     if not pts:
         return None
     q = np.array([r["q"] for r in pts], float)
-    fit = np.clip(np.array([r["fit_energy"] for r in pts], float), -100.0, 100.0)
+    y_min = -50.0
+    fit = np.array([r["fit_energy"] for r in pts], float)
     obs = [r["fit_energy"] for r in res.table if r.get("kind") == "observer"]
-    lo = min(float(fit.min()), *(obs or [100.0]))
-    frame = P.Frame((0.0, float(q.max()) * 1.05 + 1.0), (min(0.0, lo - 5.0), 105.0), width=100, height=50)
+    lo = max(y_min, min(float(fit.min()), *(obs or [100.0])))
+    q_max = max([float(q.max())] + [float(r["q"]) for r in failed])
+    frame = P.Frame((0.0, q_max * 1.05 + 1.0), (min(0.0, lo - 5.0), 105.0), width=100, height=50)
+    bottom = frame.y_range[0]
     P.draw_axes(rec, "compare/q_study/axes", frame, x_label="q (delays per sensor)", y_label="FIT E, %")
+    if obs:  # first, so that the LSE curves that reach it are drawn over it, and wide
+        P.draw_curve(rec, "compare/q_study/observer", frame, np.array(frame.x_range), np.array([obs[0]] * 2),
+                     colour=COLOURS[0], width=2.5, label=f"observer {obs[0]:.1f}")
     for j, layout in enumerate(dict.fromkeys(r["layout"] for r in pts)):
         sel = [i for i, r in enumerate(pts) if r["layout"] == layout]
-        P.draw_curve(rec, f"compare/q_study/{layout}", frame, q[sel], fit[sel], colour=COLOURS[j % len(COLOURS)],
-                     markers=True, label=f"LSE {layout}")
-    if obs:
-        P.draw_curve(rec, "compare/q_study/observer", frame, np.array(frame.x_range), np.array([obs[0]] * 2),
-                     colour=TRUE_STYLE[1], width=1.0, label=f"observer {obs[0]:.1f}")
-    return rrb.Spatial2DView(origin="/compare/q_study", name="time-delay LSE: FIT E against q",
+        P.draw_curve(rec, f"compare/q_study/{layout}", frame, q[sel], np.clip(fit[sel], bottom, None),
+                     colour=COLOURS[(j + 1) % len(COLOURS)], markers=True, label=f"LSE {layout}")
+        for i in sel:
+            if fit[i] < bottom:
+                P.draw_text(rec, f"compare/q_study/below/{layout}_{int(q[i])}", frame, float(q[i]), bottom,
+                            f"↓ {fit[i]:.0f}", colour=COLOURS[(j + 1) % len(COLOURS)])
+    for r in failed:
+        P.draw_text(rec, f"compare/q_study/failed/{r['layout']}_{r['q']}", frame, float(r["q"]), bottom,
+                    "✘ failed", colour=P.RED)
+    return rrb.Spatial2DView(origin="/compare/q_study", name="q study",
                              visual_bounds=frame.bounds())
+
+
+#: columns of the comparison table, a few per table so that a narrow column shows them all
+TABLE_GROUPS = (("FITs (%)", ("estimator", "fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp")),
+                ("what each uses", ("estimator", "kind", "layout", "n_sensors", "q", "n_parameters")),
+                ("transient and cost", ("estimator", "t_trans", "seconds_fit", "seconds_run")),
+                ("models", ("estimator", "rho_A_s", "rho_A_w", "growth_rate", "galerkin_k")))
+HEADERS = {"fit_energy": "E", "fit_y1": "y₁", "fit_y10": "y₁₀", "fit_y20": "y₂₀", "fit_cp": "c_p",
+           "n_sensors": "sensors", "n_parameters": "parameters", "seconds_fit": "fit (s)", "seconds_run": "run (s)",
+           "rho_A_s": "ρ(Ã_s)", "rho_A_w": "ρ(Ã_w)", "growth_rate": "growth", "galerkin_k": "k"}
+#: a curve whose |value| exceeds this many times the simulation's largest sets no y range: it is clipped
+CLIP_FACTOR = 3.0
+
+
+def tables_markdown(rows: list, groups=TABLE_GROUPS) -> str:
+    """The comparison table as a few narrow tables (a heading each), columns renamed by :data:`HEADERS`."""
+    out = []
+    for title, cols in groups:
+        present = [c for c in cols if any(r.get(c) is not None and r.get(c) == r.get(c) for r in rows)]
+        if len(present) < 2:
+            continue
+        md = records_markdown([{HEADERS.get(c, c): r.get(c) for c in present} for r in rows])
+        out += [f"#### {title}", "", md, ""]
+    return "\n".join(out) or "(empty)"
+
+
+def claims_markdown(claims: list) -> str:
+    """The claims of §5 as a list (it wraps in a narrow column): verdict and claim, then criterion and ours."""
+    if not claims:
+        return "(no claim checked)"
+    lines = []
+    for c in claims:
+        mark = {True: "✔ holds", False: "✘ does not hold"}.get(c.get("verdict"), str(c.get("verdict")))
+        lines += [f"- **{mark}**: {c.get('claim')} ({c.get('where')})",
+                  f"    - criterion: {c.get('criterion')}", f"    - ours: {c.get('ours')}"]
+    return "\n".join(lines)
+
+
+def _groups(res: CompareResult) -> dict[str, list[str]]:
+    """Tab name -> estimators: Figure 13's, Figure 14's, then the rest (each with the observer), no empty tab."""
+    names = list(res.validations)
+    obs = res.pick("observer", "s")
+    out: dict[str, list[str]] = {}
+    seen = {obs}
+    for fig in (13, 14):
+        members = [n for n in res.figure_estimators(fig) if n in names]
+        if len([n for n in members if n != obs]) >= 1:
+            out[f"Fig. {fig}"] = members
+            seen.update(members)
+    rest = [n for n in names if n not in seen]
+    if rest:
+        out["other estimators" if out else "estimators"] = ([obs] if obs in names else []) + rest
+    return out
 
 
 def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Identity) -> Path:
@@ -108,32 +176,51 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
     quantities = ["energy"] + [q for q, i in ROWS.items() if i < Y.shape[0]]
     fields = res.fields if cfg.tracking.fields else []
     q_t = time_quantum(res.test.t[::st], np.array([f[0] for f in fields]))
+    obs = res.pick("observer", "s")
+    colour = {name: COLOURS[j % len(COLOURS)] for j, name in enumerate(res.validations)}
     with RunRecording(path, application_id=ident.application_id, recording_id=ident.recording_id,
                       name=ident.name, time_quantum=q_t, properties=ident.properties) as rec:
         rec.log_series("signals/s", res.test.t[::st], res.test.s[::st])
-        groups = {"input sensor s": ["signals/s"]}
+        peaks: dict[str, dict[str, float]] = {}
         for q in quantities:
             truth = energy(Y) if q == "energy" else Y[ROWS[q]]
-            ents = [f"compare/{q}/simulation"]
-            rec.log_series(ents[0], t, truth[n0::st])
-            rec.log_series_style(ents[0], name=TRUE_STYLE[0], color=TRUE_STYLE[1], width=1.5)
-            for j, (name, v) in enumerate(res.validations.items()):
+            rec.log_series(f"compare/{q}/simulation", t, truth[n0::st])
+            rec.log_series_style(f"compare/{q}/simulation", name=TRUE_STYLE[0], color=TRUE_STYLE[1], width=1.5)
+            peaks[q] = {"simulation": float(np.nanmax(np.abs(truth[n0:])))}
+            for name, v in res.validations.items():
                 est = v.E_est if q == "energy" else v.Y_est[ROWS[q]]
-                ents.append(f"compare/{q}/{name}")
-                rec.log_series(ents[-1], t, est[n0::st])
-                rec.log_series_style(ents[-1], name=name, color=COLOURS[j % len(COLOURS)], width=1.0)
-            groups[{"energy": "energy E"}.get(q, q) + ": simulation and estimators"] = ents
+                rec.log_series(f"compare/{q}/{name}", t, est[n0::st])
+                # the observer wide, so that an estimator on top of it (the true Kalman filter) leaves it visible
+                rec.log_series_style(f"compare/{q}/{name}", name=name, color=colour[name],
+                                     width=2.5 if name == obs else 1.0)
+                peaks[q][name] = float(np.nanmax(np.abs(est[n0:])))
         n_range = (int(rec.index(res.test.t[0])[0]), int(rec.index(res.test.t[-1])[0]))
-        ts = [series_view(name, ents, n_range, timeline=rec.timeline, legend=name.startswith("energy"))
-              for name, ents in groups.items()]
-        time_col = rrb.Vertical(*ts, name=f"testing run against {rec.timeline}")
-        short = ("estimator", "fit_energy", "fit_y1", "fit_y10", "fit_cp", "t_trans", "n_parameters")
-        text = {"compare/summary": ("FITs", records_markdown(res.table, short)),
-                "compare/table": ("comparison table", records_markdown(res.table)),
-                "compare/claims": ("claims of §5", records_markdown(res.claims)),
-                "compare/galerkin_study": ("Galerkin study", records_markdown(res.galerkin_study)),
-                "compare/q_study_table": ("time-delay LSE study", records_markdown(res.q_study)),
-                "metrics": ("all metrics", all_metrics_table(res.metrics))}
+        label = {"energy": "E", "y1": "y₁", "y10": "y₁₀", "y20": "y₂₀"}
+        tabs = []
+        for tab, members in _groups(res).items():
+            views = [series_view("input sensor s", ["signals/s"], n_range, timeline=rec.timeline, legend=False)]
+            for q in quantities:
+                ents = [f"compare/{q}/simulation"] + [f"compare/{q}/{n}" for n in members]
+                ref = max(peaks[q]["simulation"], peaks[q].get(obs, 0.0))
+                wild = [n for n in members if peaks[q][n] > CLIP_FACTOR * ref]
+                y_range = None
+                title = f"{label[q]}: simulation and {', '.join(members)}"
+                if wild:
+                    y_range = (0.0, 1.2 * ref) if q == "energy" else (-1.2 * ref, 1.2 * ref)
+                    title += (f" (y clipped to the simulation's range; {', '.join(wild)} reach "
+                              + ", ".join(f"{peaks[q][n]:.2g}" for n in wild) + ")")
+                views.append(series_view(title, ents, n_range, timeline=rec.timeline, legend=q == "energy",
+                                         y_range=y_range))
+            tabs.append(rrb.Vertical(*views, name=tab))
+        time_col = rrb.Tabs(*tabs, name="testing run")
+        text = {"compare/summary": ("FITs", records_markdown(
+                    [{"estimator": r.get("estimator"), "E %": r.get("fit_energy"), "y₁ %": r.get("fit_y1"),
+                      "c_p %": r.get("fit_cp"), "T_trans": r.get("t_trans")} for r in res.table])),
+                "compare/claims": ("claims", claims_markdown(res.claims)),
+                "compare/table": ("table", tables_markdown(res.table)),
+                "compare/galerkin_study": ("Galerkin", records_markdown(res.galerkin_study)),
+                "compare/q_study_table": ("q study", records_markdown(res.q_study)),
+                "metrics": ("metrics", all_metrics_table(res.metrics))}
         for ent, (_, md) in text.items():
             rec.log_text(ent, md)
         numbers = rrb.Tabs(*[rrb.TextDocumentView(origin=f"/{e}", name=n) for e, (n, _) in text.items()],
@@ -143,7 +230,7 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
         if qv is not None:
             middle.append(qv)
         cols = [time_col] + ([rrb.Tabs(*middle, name="fields and studies")] if middle else []) + [numbers]
-        shares = [0.4, 0.35, 0.25] if middle else [0.6, 0.4]
+        shares = [0.4, 0.33, 0.27] if middle else [0.6, 0.4]
         root = rrb.Horizontal(*cols, column_shares=shares, name=f"estimators compared, {ident.name}")
         rec.send_blueprint(rrb.Blueprint(root, *panels(timeline=rec.timeline, fps=playback_fps(*n_range))))
     return path

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun.blueprint as rrb
 
+from ..describe import flow_words
 from ..rerun import RunRecording, time_quantum
 from .common import Identity, all_metrics_table, metrics_table, panels, playback_fps, series_view
 from .observer import paired_fields
@@ -41,14 +42,24 @@ def _log10(e: np.ndarray, floor: float) -> np.ndarray:
     return np.log10(np.maximum(np.asarray(e, dtype=float), floor))
 
 
-def _numbers(res: ControlResult) -> str:
+def numbers_rows(res: ControlResult) -> list[tuple[str, object]]:
+    """The closed-loop table's rows (label, value), read from the metrics the control task writes;
+    the true-system rows only where the reference LQG was computed."""
     m = res.metrics
     rows = [("energy reduction, %", m.get("energy_reduction")), ("c_p r.m.s. reduction, %", m.get("cp_rms_reduction")),
             ("u r.m.s.", m.get("u_rms")), ("ρ closed loop", m.get("rho_closed_loop")),
-            ("FIT E, identification (both inputs), %", m.get("fit_energy_control_model")),
-            ("true-system LQG: energy reduction, %", m.get("energy_reduction_reference")),
-            ("true-system LQG: c_p reduction, %", m.get("cp_rms_reduction_reference"))]
-    return metrics_table([r for r in rows if r[1] is not None], header=("closed loop", ""))
+            ("FIT E, identification (both inputs), %", m.get("fit_energy_both"))]
+    if res.reference is not None:
+        rows += [("true-system LQG: energy reduction, %", m.get("ref_energy_reduction")),
+                 ("true-system LQG: c_p reduction, %", m.get("ref_cp_rms_reduction")),
+                 ("true-system LQG: u r.m.s.", m.get("ref_u_rms"))]
+    return rows
+
+
+def _numbers(res: ControlResult) -> str:
+    """The closed-loop table; a row whose metric is missing shows "—" (a test reads that none does)."""
+    return metrics_table([(label, "—" if v is None else v) for label, v in numbers_rows(res)],
+                         header=("closed loop", ""))
 
 
 def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Identity) -> Path:
@@ -65,8 +76,10 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
         series["control/energy/reference"] = (_log10(ref.E, floor), REFERENCE_STYLE)
         series["control/u/reference"] = (ref.u, REFERENCE_STYLE)
         series["control/cp/reference"] = (ref.cp, REFERENCE_STYLE)
-    groups = {"log₁₀ E(t) in the control window (Fig. 16; floor: 10⁻⁶ of the uncontrolled peak)": "control/energy/", "actuator u(t)": "control/u/",
-              "input sensor s(t), controlled": "control/s/", "downstream sensor c_p(t)": "control/cp/"}
+    words = flow_words(cfg.solver, cfg.solver.name)
+    groups = {"log₁₀ E(t) (Fig. 16; floor 10⁻⁶ of the uncontrolled peak)": "control/energy/",
+              "actuator u(t)": "control/u/", f"input sensor s(t) ({words.sensor_s}), controlled": "control/s/",
+              f"c_p(t) ({words.sensor_cp})": "control/cp/"}
     fields = res.fields if cfg.tracking.fields else []
     q = time_quantum(t, np.array([f[0] for f in fields]))
     with RunRecording(path, application_id=ident.application_id, recording_id=ident.recording_id,
@@ -86,7 +99,8 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
             comp = res.window.grid.components[0]
             views = paired_fields(rec, cfg, res.window.grid, fields, "Re q" if comp == "re" else comp,
                                   titles=("uncontrolled", "controlled, LQR on the observer"),
-                                  root="control/fields", names=("open", "closed"))
+                                  root="control/fields", names=("open", "closed"),
+                                  colours=(OPEN_STYLE[1], CLOSED_STYLE[1]))
             root = rrb.Horizontal(time_col, rrb.Vertical(*views, name="fields, open vs closed loop"), numbers,
                                   column_shares=[0.42, 0.4, 0.18], name=f"control run {ident.name}")
         else:

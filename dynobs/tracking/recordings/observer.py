@@ -30,8 +30,9 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from .. import plot2d as P
+from ..describe import flow_words
 from ..rerun import RunRecording, time_quantum
-from .common import (EST_STYLE, TRUE_STYLE, Identity, all_metrics_table, metrics_table, panels, pinned,
+from .common import (EST_STYLE, TRUE_STYLE, Identity, all_metrics_table, axis_note, metrics_table, panels, pinned,
                      playback_fps, series_view, time_range)
 
 if TYPE_CHECKING:
@@ -46,11 +47,12 @@ PHASES = {
     "fit": ("FIT window", (76, 175, 80)),
     "after": ("after the window", (225, 225, 225)),
 }
-SWEEP_ENTITY = "sweep"  #: entities of sweep.rrd, shown by the sweep's shared layout
+SWEEP_ENTITY = "sweep"  #: entities of sweep.rrd
 
 
-def _series(res: ObserverResult, stride: int, full: bool) -> tuple[dict, dict]:
-    """Entities -> (t, values), and view name -> entities, of the testing run."""
+def _series(res: ObserverResult, stride: int, full: bool, sensor_s: str = "upstream",
+            sensor_cp: str = "downstream") -> tuple[dict, dict]:
+    """Entities -> (t, values), and view name -> entities, of the testing run (``sensor_s``: what s is)."""
     v, test = res.validation, res.test
     n0 = v.n0
     t = v.t[n0::stride]
@@ -64,8 +66,8 @@ def _series(res: ObserverResult, stride: int, full: bool) -> tuple[dict, dict]:
         series[f"observer/{key}/true"] = (t, true[n0::stride])
         series[f"observer/{key}/estimated"] = (t, est[n0::stride])
     names = {"energy": "energy E (simulation), Ẽ (observer)", "y1": "POD coefficient y₁: simulation, observer",
-             "y10": "POD coefficient y₁₀: simulation, observer", "cp": "downstream sensor c_p: simulation, observer"}
-    views = {"input sensor s (wall shear, upstream)": ["signals/s"]}
+             "y10": "POD coefficient y₁₀: simulation, observer", "cp": f"c_p ({sensor_cp}): simulation, observer"}
+    views = {f"input sensor s ({sensor_s})": ["signals/s"]}
     for key in ("energy", "y1", "y10", "cp"):
         if key in pairs:
             views[names[key]] = [f"observer/{key}/true", f"observer/{key}/estimated"]
@@ -80,8 +82,7 @@ def _phases(rec: RunRecording, res: ObserverResult) -> str:
     times = [t[0], t[v.n0], t[a], t[min(b, t.size - 1)]]
     states = ["before", "transient", "fit", "after"] if times[0] < times[1] else [None, "transient", "fit", "after"]
     rec.log_states("observer/phase", times, states, PHASES)
-    axis = "" if rec.timeline == "t" else f" (axis: {rec.timeline})"
-    return f"observer from t = {t[v.n0]:g}; FIT window [{t[a]:g}, {t[b - 1]:g}]{axis}"
+    return f"observer from t = {t[v.n0]:g}; FIT window [{t[a]:g}, {t[b - 1]:g}] · {axis_note(rec.timeline)}"
 
 
 def _component_label(res: ObserverResult) -> str:
@@ -137,17 +138,18 @@ def stack_fields(rec: RunRecording, cfg: RunConfig, grid, root: str, rows, field
 
 def paired_fields(rec: RunRecording, cfg: RunConfig, grid, fields, label: str,
                   titles: tuple[str, str] = ("simulation", "observer, from s by (4.3), (4.2b)"),
-                  root: str = "fields", names: tuple[str, str] = ("true", "estimated")) -> list[rrb.View]:
+                  root: str = "fields", names: tuple[str, str] = ("true", "estimated"),
+                  colours: tuple = (TRUE_STYLE[1], EST_STYLE[1])) -> list[rrb.View]:
     """Per instant of ``fields`` [(t, upper, lower), ...], two fields on one colour scale (or one axis).
 
     The colour scale is ±max|upper| over all instants (:func:`stack_fields`); the fields are
-    logged as ``<root>/<names[0]>`` and ``<root>/<names[1]>``. Returns one view per instant,
-    named by it.
+    logged as ``<root>/<names[0]>`` and ``<root>/<names[1]>``, in ``colours`` (those of the
+    time series). Returns one view per instant, named by it.
     """
     vmax = max(float(np.nanmax(np.abs(grid.to_fields(f[1])[0]))) for f in fields) or 1.0
     one_d = len(grid.shape) == 1
     short = titles[1].split(",")[0]
-    rows = [(names[0], titles[0], TRUE_STYLE[1]), (names[1], short if one_d else titles[1], EST_STYLE[1])]
+    rows = [(names[0], titles[0], colours[0]), (names[1], short if one_d else titles[1], colours[1])]
     bounds = stack_fields(rec, cfg, grid, root, rows, [(tt, {names[0]: a, names[1]: b}) for tt, a, b in fields],
                           vmax, label)
     what = f"(x) at t = {{}}: {titles[0]}, {short}" if one_d else f" at t = {{}}, y stretched; one colour scale ±{vmax:.3g}"
@@ -205,18 +207,26 @@ def _pod(rec: RunRecording, cfg: RunConfig, res: ObserverResult) -> list[rrb.Vie
     return views
 
 
+def numbers_rows(res: ObserverResult) -> list[tuple[str, object]]:
+    """The rows (label, value) of the FIT-and-model table; FIT y₁₀ only with 10 modes or more."""
+    m = res.metrics
+    rows = [("FIT E, %", m.get("fit_energy")), ("FIT y₁, %", m.get("fit_y1"))]
+    if res.validation.Y_true.shape[0] >= 10:
+        rows.append(("FIT y₁₀, %", m.get("fit_y10")))
+    rows += [("FIT c_p, %", m.get("fit_cp")), ("T_trans", m.get("t_trans")), ("ρ(Ã_s)", m.get("rho_A_s")),
+             ("ρ(Ã_w)", m.get("rho_A_w")), ("k", res.pod.pod.k), ("N_snap", res.plan.n_snap),
+             ("p", m.get("past_horizon")), ("E in 10 modes, %", None if m.get("pod_energy_10") is None
+                                            else 100 * m["pod_energy_10"]),
+             ("‖s−C̃Y‖/‖s‖", m.get("sensor_rel_err_lstsq"))]
+    return rows
+
+
 def _numbers(res: ObserverResult) -> str:
-    m, v = res.metrics, res.validation
+    """The FIT-and-model table; a missing metric shows "—" (a test reads that none does)."""
+    v = res.validation
     a, b = v.window
-    rows = [
-        ("FIT E, %", m.get("fit_energy")), ("FIT y₁, %", m.get("fit_y1")), ("FIT y₁₀, %", m.get("fit_y10")),
-        ("FIT c_p, %", m.get("fit_cp")), ("T_trans", m.get("t_trans")), ("ρ(Ã_s)", m.get("rho_A_s")),
-        ("ρ(Ã_w)", m.get("rho_A_w")), ("k", res.pod.pod.k), ("N_snap", res.plan.n_snap),
-        ("p", m.get("past_horizon")), ("E in 10 modes", m.get("pod_energy_10")),
-        ("‖s−C̃Y‖/‖s‖", m.get("sensor_rel_err_lstsq")),
-    ]
     head = f"FIT over [{v.t[a]:g}, {v.t[b - 1]:g}]"
-    return metrics_table([r for r in rows if r[1] is not None], header=(head, ""))
+    return metrics_table([(label, "—" if x is None else x) for label, x in numbers_rows(res)], header=(head, ""))
 
 
 def observer_recording(cfg: RunConfig, res: ObserverResult, path: Path, ident: Identity) -> Path:
@@ -238,7 +248,8 @@ def observer_recording(cfg: RunConfig, res: ObserverResult, path: Path, ident: I
     """
     stride = max(1, cfg.tracking.series_stride)
     full = bool(cfg.tracking.fields)
-    series, groups = _series(res, stride, full)
+    words = flow_words(cfg.solver, cfg.solver.name, res.learn.grid.components[0])
+    series, groups = _series(res, stride, full, words.sensor_s, words.sensor_cp)
     v = res.validation
     q = time_quantum(*(tt for tt, _ in series.values()), v.t[v.n0], v.t[v.window[0]], v.t[v.window[1] - 1],
                      np.array([f[0] for f in res.fields] if full else []))
@@ -280,15 +291,10 @@ def observer_recording(cfg: RunConfig, res: ObserverResult, path: Path, ident: I
 
 
 def sweep_layout(job_views: rrb.Container, job_numbers: rrb.Container | rrb.View) -> rrb.Container:
-    """The layout shared by a sweep's jobs and its ``sweep.rrd``: the sweep's curves and the selected job.
+    """The layout of a sweep's jobs: the selected job's signals and numbers (nothing else, so no view is empty).
 
-    The sweep's views show ``sweep/**`` (in ``sweep.rrd`` only); the job's show its
-    signals (in each ``run.rrd``): select a recording in the left panel to fill one or
-    the other.
+    The sweep's own curves are in ``sweep.rrd``, under an application id and a layout of
+    their own (:func:`~.common.sweep_application_id` with ``summary=True``).
     """
-    sweep_views = rrb.Vertical(
-        rrb.Spatial2DView(origin=f"/{SWEEP_ENTITY}/fig10", name="sweep.rrd: FIT of E against the swept parameter"),
-        rrb.TextDocumentView(origin=f"/{SWEEP_ENTITY}/summary", name="sweep.rrd: summary"),
-        row_shares=[2, 1], name="the sweep (select sweep.rrd)")
-    job = rrb.Horizontal(job_views, job_numbers, column_shares=[0.72, 0.28], name="one job (select a run.rrd)")
-    return rrb.Horizontal(sweep_views, job, column_shares=[0.4, 0.6], name="sweep and jobs")
+    return rrb.Horizontal(job_views, job_numbers, column_shares=[0.72, 0.28],
+                          name="one job of the sweep (select another in the left panel)")

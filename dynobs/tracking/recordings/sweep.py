@@ -1,11 +1,11 @@
 """``sweep.rrd``: Figure 10 of [1] (validation FIT of the energy against the swept parameter).
 
 Mean (black) ± standard deviation (blue bars) over the learning sections, every job's
-FIT as a grey dot, and the summary and job tables. It shares its application id with
-the sweep's jobs (:func:`~.common.sweep_application_id`): opened together,
-``rerun <sweep>/sweep.rrd <sweep>/*/run.rrd`` lists the sweep and one recording per job
-under one heading, in the jobs' layout (:func:`~.observer.sweep_layout`), which holds
-these views too. Its own layout is only a default (used when it is opened alone).
+FIT as a grey dot, points below the axis as arrows at its bottom edge with their value,
+and the summary and job tables. Its application id is the sweep's with " · summary"
+(:func:`~.common.sweep_application_id`), so its layout is its own: opened with the
+jobs, ``rerun <sweep>/sweep.rrd <sweep>/*/run.rrd`` lists it beside them and every
+view of whichever is selected is filled.
 
 References
 ----------
@@ -21,6 +21,7 @@ import pandas as pd
 import rerun.blueprint as rrb
 
 from .. import plot2d as P
+from ..describe import fixed_parameters
 from ..rerun import RunRecording
 from .common import Identity, job_name, panels
 from .observer import SWEEP_ENTITY
@@ -45,11 +46,18 @@ def _fig10(rec: RunRecording, df: pd.DataFrame, summary: pd.DataFrame, key: str)
     base = f"{SWEEP_ENTITY}/fig10"
     P.draw_axes(rec, f"{base}/axes", frame, x_label=LABELS.get(key, key), y_label="FIT of E (%)",
                 x_ticks=x if x.size <= 10 else None)
+    y_bottom = frame.y_range[0]
     if jx.size:
         keep = np.isfinite(jx) & np.isfinite(jy)
-        rec.log_at(f"{base}/jobs", None, *P.points(frame, jx[keep], jy[keep], colour=P.GREY, size=1.5))
+        # a job below the axis sits on its bottom edge (its value is in the jobs table)
+        rec.log_at(f"{base}/jobs", None, *P.points(frame, jx[keep], np.maximum(jy[keep], y_bottom), colour=P.GREY,
+                                                  size=1.5))
     P.draw_errorbars(rec, f"{base}/std", frame, x, mean - std, mean + std)
     P.draw_curve(rec, f"{base}/mean", frame, x, mean, markers=True, width=1.5)
+    for xv, m in zip(x, mean):  # a mean below the axis: an arrow at the bottom edge with its value
+        if np.isfinite(m) and m < y_bottom:
+            P.draw_text(rec, f"{base}/below/{xv:g}", frame, float(xv), y_bottom + 0.06 * (101.0 - y_bottom),
+                        f"↓ {m:.3g}", colour=P.RED)
     n = int(s["n_jobs"].max())
     items = [(f"mean over {n} sections", P.BLACK), ("± standard deviation", P.BLUE), ("each job", P.GREY)]
     (x0, x1), (y0, y1) = frame.x_range, frame.y_range
@@ -95,12 +103,14 @@ def sweep_recording(path: Path, df: pd.DataFrame, summary: pd.DataFrame, keys: l
         frame = _fig10(rec, df, summary, keys[0]) if len(keys) == 1 and keys[0] in summary else None
         rec.log_text(f"{SWEEP_ENTITY}/summary", _tables(df, summary, keys))
         what = LABELS.get(keys[0], keys[0]) if len(keys) == 1 else ", ".join(keys)
+        fixed = fixed_parameters(df, keys)
+        at = "".join(f"; {LABELS.get(k, k).split(' ')[0]} = {v:g}" for k, v in fixed.items())
         views: list = []
         if frame is not None:
             views.append(rrb.Spatial2DView(origin=f"/{SWEEP_ENTITY}/fig10", visual_bounds=frame.bounds(),
-                                           name=f"Fig. 10: FIT of E against {what}, mean ± std"))
+                                           name=f"Fig. 10: FIT of E against {what}, mean ± std{at}"))
         views.append(rrb.TextDocumentView(origin=f"/{SWEEP_ENTITY}/summary", name="summary and jobs"))
         root = rrb.Horizontal(*views, column_shares=[0.6, 0.4] if len(views) == 2 else None,
                               name=f"sweep {ident.name}")
-        rec.send_blueprint(rrb.Blueprint(root, *panels(timeline=None, sources=True)), active=False)
+        rec.send_blueprint(rrb.Blueprint(root, *panels(timeline=None, sources=True)))
     return path

@@ -1,0 +1,109 @@
+"""What a run's flow is, in words, for titles, captions and reports: read from its solver config.
+
+Figures, recordings and reports name the sensors and the flow of the run they show,
+never those of the boundary layer by default: a wall-shear sensor of Eq. (2.3) of [1]
+(``solver.sensor_s``: position ``x`` and width) reads "wall shear at x = 200", a sensor
+that averages the field with a Gaussian kernel (``solver.x_s``, ``solver.sigma_sensor``:
+the Ginzburg–Landau flow) reads "Re q averaged over a Gaussian of width 1 at x = -7";
+the flow itself is the first line of its solver's module docstring.
+
+References
+----------
+[1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import pandas as pd
+
+from dynobs.solver import get_solver
+
+
+@dataclass(frozen=True)
+class FlowWords:
+    """The words of one run's flow.
+
+    Attributes
+    ----------
+    flow : str
+        What is solved, e.g. "Blasius boundary-layer solver (...)".
+    sensor_s, sensor_cp : str
+        The input sensor s and the downstream sensor c_p, each with its position.
+    x_s : float or None
+        The position of s (for marks on figures).
+    field : str
+        The name of the first field component as the figures call it ("u", "Re q").
+    """
+
+    flow: str
+    sensor_s: str
+    sensor_cp: str
+    x_s: float | None
+    field: str
+
+
+def _sensor(solver_cfg: Any, wall: str, x_key: str) -> tuple[str, float | None]:
+    """The words of a sensor: a wall-shear strip (``<wall>.x``/``.width``) or a Gaussian kernel (``<x_key>``)."""
+    w = getattr(solver_cfg, wall, None)
+    if w is not None and hasattr(w, "x"):
+        width = getattr(w, "width", None)
+        return (f"wall shear over [{w.x:g}, {w.x + width:g}]" if width else f"wall shear at x = {w.x:g}"), float(w.x)
+    x = getattr(solver_cfg, x_key, None)
+    if x is not None:
+        sigma = getattr(solver_cfg, "sigma_sensor", None)
+        kernel = f"a Gaussian of width {sigma:g}" if sigma is not None else "a Gaussian"
+        return f"Re q averaged over {kernel} at x = {x:g}", float(x)
+    return "the solver's sensor", None
+
+
+def flow_words(solver_cfg: Any, solver_name: str | None = None, field: str | None = None) -> FlowWords:
+    """The words of the flow of ``solver_cfg`` (a ``solver.*`` config; ``solver_name`` for its docstring).
+
+    Parameters
+    ----------
+    solver_cfg : dataclass or DictConfig
+        The run's ``solver`` config.
+    solver_name : str, optional
+        ``solver.name``; default ``solver_cfg.name``.
+    field : str, optional
+        The first field component ("u", "re"); "re" reads "Re q".
+    """
+    name = solver_name or getattr(solver_cfg, "name", None) or "?"
+    s, x_s = _sensor(solver_cfg, "sensor_s", "x_s")
+    cp, _ = _sensor(solver_cfg, "sensor_cp", "x_cp")
+    return FlowWords(flow=_flow_line(name), sensor_s=s, sensor_cp=cp, x_s=x_s, field=field_label(field or "u"))
+
+
+def field_label(component: str) -> str:
+    """The name of a field component in a title: ``"re"`` (of a complex q) reads ``"Re q"``."""
+    return "Re q" if component == "re" else component
+
+
+#: the parameters of Figure 10 held fixed while the other is swept
+FIG10_KEYS = ("ident.n_snap", "pod.k")
+
+
+def fixed_parameters(jobs, keys: list[str]) -> dict:
+    """Figure 10's parameters not swept and held at one value by every job (``{"pod.k": 90}``)."""
+    out = {}
+    for k in FIG10_KEYS:
+        if k not in keys and k in jobs:
+            vals = pd.to_numeric(jobs[k], errors="coerce").dropna().unique()
+            if vals.size == 1:
+                out[k] = float(vals[0])
+    return out
+
+
+def _flow_line(solver_name: str) -> str:
+    """The first line of the solver module's docstring (``solver=<name>``), without its final full stop."""
+    try:
+        doc = (get_solver(solver_name).__doc__ or "").strip().splitlines()
+    except (KeyError, ValueError, ImportError):
+        doc = []
+    return doc[0].rstrip(".") if doc else f"solver={solver_name}"
+
+
+__all__ = ["FlowWords", "flow_words", "field_label", "fixed_parameters", "FIG10_KEYS"]
