@@ -426,8 +426,8 @@ def test_control_recording_closed_loop_table_reads_the_metrics_the_task_writes(g
     assert len(rows) == 8  # the loop's four, the identification's FIT, the true-system LQG's three
     assert _empty_cells(path) == {}
     shown = {r[0]: float(r[1]) for r in rows}
-    assert shown["FIT E, identification (both inputs), %"] == pytest.approx(res.metrics["fit_energy_both"], rel=1e-3)
-    assert shown["true-system LQG: energy reduction, %"] == pytest.approx(res.metrics["ref_energy_reduction"], rel=1e-3)
+    assert shown["FIT E of the model (s and u), %"] == pytest.approx(res.metrics["fit_energy_both"], rel=1e-3)
+    assert shown["true LQG: E reduction, %"] == pytest.approx(res.metrics["ref_energy_reduction"], rel=1e-3)
 
 
 @pytest.mark.slow
@@ -458,3 +458,33 @@ def test_markdown_tables_escape_a_pipe_inside_a_cell() -> None:
     rows = [{"claim": "comparable", "criterion": "|FIT difference| <= 10", "verdict": True}]
     (cells,) = markdown_rows(records_markdown(rows))
     assert cells == ["comparable", "|FIT difference| <= 10", "True"]
+
+
+# ---- report.md ---------------------------------------------------------------------------------------------
+
+
+def test_report_differences_are_points_for_percentages_and_ranges_score_within(tmp_path: Path) -> None:
+    from dynobs.paper import PAPER
+    from dynobs.tracking.report import write_report
+
+    a, b = tmp_path / "control_energy", tmp_path / "control_cp"
+    for d in (a, b):
+        d.mkdir()
+        (d / "fig16_control.png").write_bytes(b"")
+    (tmp_path / "observer").mkdir()
+    (tmp_path / "observer" / "fig08_validation.png").write_bytes(b"")
+    fit = PAPER["fit_energy"].value + 4.67
+    text = write_report(tmp_path / "report.md", {"fit_energy": (fit, "obs"), "k_plateau": (40, "sweep"),
+                                                 "t_trans": (2200.0, "obs")}, title="x",
+                        figures=[a / "fig16_control.png", tmp_path / "observer" / "fig08_validation.png",
+                                 b / "fig16_control.png"]).read_text()
+    rows = {r[0]: r for r in markdown_rows(text)}
+    assert rows[PAPER["fit_energy"].what][4] == "+4.67 points"  # not +5.0 %, a relative change of a percentage
+    assert rows[PAPER["k_plateau"].what][4] == "within the paper's range 40–50"
+    assert rows[PAPER["t_trans"].what][4] == "+10.0%"  # not a percentage: relative
+    figures = [line for line in text.splitlines() if line.startswith("![")]
+    # paper order (Fig. 8 before Fig. 16), and the two Figure 16s told apart by their run directory
+    assert figures == ["![observer/fig08_validation.png](observer/fig08_validation.png)",
+                       "![control_energy/fig16_control.png](control_energy/fig16_control.png)",
+                       "![control_cp/fig16_control.png](control_cp/fig16_control.png)"]
+    assert "*Fig. 16:" in text and "*Fig. 8:" in text

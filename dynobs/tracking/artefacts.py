@@ -48,7 +48,8 @@ def write_observer_artefacts(cfg: RunConfig, res: ObserverResult, run_dir: Path)
         from dynobs.solver import get_solver
 
         x_s = get_solver(cfg.solver.name).input_sensor_x(cfg.solver)
-        F.save(fo.fig12_mode_energy(learn.grid, pr.pod.weights, pr.pod.modes, [1, 10, 22, 24], x_s),
+        F.save(fo.fig12_mode_energy(learn.grid, pr.pod.weights, pr.pod.modes, [1, 10, 22, 24], x_s,
+                                    "sensor s: " + flow_words(cfg.solver, cfg.solver.name).sensor_s),
                run_dir / "fig12_mode_energy.png")
     if cfg.tracking.rerun:
         ident = recordings.run_identity(run_dir, "observer", cfg.solver.name)
@@ -167,14 +168,15 @@ def _compare_figures(cfg, res, run_dir: Path) -> None:
         return out
 
     window = cfg.validation.window
+    words = {n: fc.estimator_label(n, c.kind, c.layout, c.q) for n, c in res.configs.items()}
     f13 = res.figure_estimators(13)
     if len(f13) > 1:
-        F.save(fc.fig13_galerkin(t, truth, series(f13), window), run_dir / "fig13_galerkin.png")
+        F.save(fc.fig13_galerkin(t, truth, series(f13), window, words), run_dir / "fig13_galerkin.png")
         resp = {n: (res.configs[n].kind, res.estimates[n].impulse) for n in f13 if res.estimates[n].impulse is not None}
-        F.save(fc.fig13_impulse(res.plan.dt, resp), run_dir / "fig13_impulse_responses.png")
+        F.save(fc.fig13_impulse(res.plan.dt, resp, words), run_dir / "fig13_impulse_responses.png")
     f14 = res.figure_estimators(14)
     if len(f14) > 1:
-        F.save(fc.fig14_lse(t, truth, series(f14), window), run_dir / "fig14_lse.png")
+        F.save(fc.fig14_lse(t, truth, series(f14), window, words), run_dir / "fig14_lse.png")
     titles = {n: fc.estimator_title(n, res.configs[n].kind, _layout_words(cfg, res.configs[n].layout, res.estimates[n]),
                                     res.configs[n].q) for n in res.estimates}
     titles["simulation"] = "simulation"
@@ -192,7 +194,7 @@ def _compare_figures(cfg, res, run_dir: Path) -> None:
     if res.galerkin_study:
         F.save(fc.fig_galerkin_study(res.galerkin_study), run_dir / "fig_galerkin_study.png")
     if res.q_study:
-        lines = {n: res.metrics.get(f"fit_energy_{n}", float("nan"))
+        lines = {words[n]: res.metrics.get(f"fit_energy_{n}", float("nan"))
                  for n in (res.pick("observer", "s"), res.pick("galerkin_kalman"), res.pick("true_kalman"))
                  if n is not None}
         F.save(fc.fig_q_study(res.q_study, lines), run_dir / "fig_q_study.png")

@@ -171,10 +171,13 @@ def difference(key: str, pub: Published, ours: float) -> str:
 
 
 def _flow_sentence(solver_name: str, flow: str | None) -> str:
-    """What our flow is: ``flow`` (e.g. from :func:`dynobs.tracking.describe.flow_words`) or the solver's."""
-    if flow is None:
-        flow = flow_words(None, solver_name).flow
-    return f"Ours: {flow}"
+    """What our flow is. The boundary layer's numbers are compared with the paper's, so its caveat is said
+    (our base flow is the Blasius similarity solution, :mod:`dynobs.solver.baseflow`); for another
+    flow, ``flow`` or the first line of its solver's docstring (:func:`~.describe.flow_words`)."""
+    if solver_name == "blasius":
+        return "Ours use the Blasius similarity base flow"
+    text = flow if flow is not None else flow_words(None, solver_name).flow
+    return "Ours: " + text[:1].lower() + text[1:]
 
 
 def write_report(path: Path | str, numbers: Numbers, *, title: str, solver_name: str = "blasius",

@@ -34,6 +34,14 @@ def estimator_title(name: str, kind: str, layout: str, q: int | None = None) -> 
     return f"{what} from {layout} [{name}]"
 
 
+def estimator_label(name: str, kind: str, layout: str, q: int | None = None) -> str:
+    """A short legend entry for an estimator: what it is and, for an LSE, its layout."""
+    if kind == "lse":
+        what = "static LSE" if not q or q == 1 else f"time-delay LSE, q = {q}"
+        return f"{what}, layout {layout}"
+    return KIND_WORDS.get(kind, name)
+
+
 def _clip_range(ax, truth: np.ndarray, series: list[tuple[str, np.ndarray]], ref: str | None) -> list[str]:
     """Fix the y range of ``ax`` to the simulation's (and ``ref``'s) if some series goes far beyond it;
     returns the names of the series clipped."""
@@ -48,7 +56,7 @@ def _clip_range(ax, truth: np.ndarray, series: list[tuple[str, np.ndarray]], ref
     return wild
 
 
-def _series_rows(rows, t, estimates: Mapping[str, tuple[str, Mapping[str, np.ndarray]]], window):
+def _series_rows(rows, t, estimates: Mapping[str, tuple[str, Mapping[str, np.ndarray]]], window, labels=None):
     fig = new_figure((8, 1.9 * len(rows)))
     axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
     ref = next((n for n, (kind, _) in estimates.items() if kind == "observer"), None)
@@ -56,7 +64,7 @@ def _series_rows(rows, t, estimates: Mapping[str, tuple[str, Mapping[str, np.nda
     for ax, (key, label, truth) in zip(axes, rows):
         ax.plot(t, truth, **TRUE)
         for name, (kind, series) in estimates.items():
-            ax.plot(t, series[key], label=name, **STYLES.get(kind, {}))
+            ax.plot(t, series[key], label=(labels or {}).get(name, name), **STYLES.get(kind, {}))
         wild = _clip_range(ax, truth, [(n, ser[key]) for n, (_, ser) in estimates.items()], ref)
         if wild:
             notes.append(f"{label}: {', '.join(wild)} clipped")
@@ -70,20 +78,21 @@ def _series_rows(rows, t, estimates: Mapping[str, tuple[str, Mapping[str, np.nda
     return fig
 
 
-def fig13_galerkin(t, truth: Mapping[str, np.ndarray], estimates, window):
-    """Fig. 13: y_e,1, y_e,10 and E from s, identified and Galerkin-Kalman observers (common basis)."""
+def fig13_galerkin(t, truth: Mapping[str, np.ndarray], estimates, window, labels=None):
+    """Fig. 13: y_e,1, y_e,10 and E from s, identified and Galerkin-Kalman observers (common basis);
+    ``labels``: estimator -> legend entry."""
     rows = [("y1", "$y_1$", truth["y1"]), ("y10", "$y_{10}$", truth["y10"]), ("E", "E", truth["E"])]
-    return _series_rows([r for r in rows if r[2] is not None], t, estimates, window)
+    return _series_rows([r for r in rows if r[2] is not None], t, estimates, window, labels)
 
 
-def fig13_impulse(n_lags_dt: float, responses: Mapping[str, tuple[str, np.ndarray]]):
+def fig13_impulse(n_lags_dt: float, responses: Mapping[str, tuple[str, np.ndarray]], labels=None):
     """Fig. 13 as in its caption: responses of y_e,1, y_e,10 and E = Y_e^T Y_e to a unit pulse of s."""
     fig = new_figure((8, 5.4))
     axes = fig.subplots(3, 1, sharex=True)
     for name, (kind, h) in responses.items():
         lag = n_lags_dt * np.arange(h.shape[1])
         st = STYLES.get(kind, {})
-        axes[0].plot(lag, h[0], label=name, **st)
+        axes[0].plot(lag, h[0], label=(labels or {}).get(name, name), **st)
         if h.shape[0] >= 10:
             axes[1].plot(lag, h[9], **st)
         axes[2].plot(lag, (h**2).sum(axis=0), **st)
@@ -107,11 +116,11 @@ def fig13_impulse(n_lags_dt: float, responses: Mapping[str, tuple[str, np.ndarra
     return fig
 
 
-def fig14_lse(t, truth: Mapping[str, np.ndarray], estimates, window):
-    """Fig. 14: E, y_1, y_10, y_20 on the testing run: simulation, observer and LSE."""
+def fig14_lse(t, truth: Mapping[str, np.ndarray], estimates, window, labels=None):
+    """Fig. 14: E, y_1, y_10, y_20 on the testing run: simulation, observer and LSE; ``labels`` as Fig. 13."""
     rows = [("E", "E", truth["E"]), ("y1", "$y_1$", truth["y1"]), ("y10", "$y_{10}$", truth["y10"]),
             ("y20", "$y_{20}$", truth["y20"])]
-    return _series_rows([r for r in rows if r[2] is not None], t, estimates, window)
+    return _series_rows([r for r in rows if r[2] is not None], t, estimates, window, labels)
 
 
 def fig15_fields(grid: SnapshotGrid, t: float, fields: Mapping[str, np.ndarray], titles: Mapping[str, str]):

@@ -10,6 +10,7 @@ import numpy as np
 from dynobs.data import SnapshotGrid
 from dynobs.pod import local_energy
 
+from ..describe import field_label
 from . import new_figure
 
 
@@ -91,9 +92,11 @@ def fig9_fields(grid: SnapshotGrid, times, true_fields, est_fields, y_max: float
         for i, tt in enumerate(times):
             ax = axes[i, 0]
             for c, name in enumerate(grid.components):
-                ax.plot(x, grid.to_fields(true_fields[i])[c], "k", lw=1 if c == 0 else 0.6, ls="-" if c == 0 else ":")
-                ax.plot(x, grid.to_fields(est_fields[i])[c], "r", lw=1 if c == 0 else 0.6, ls="-" if c == 0 else ":")
-            ax.set_title(f"t = {tt:g}: simulation (black), observer (red)")
+                ls, lw, lab = ("-", 1.0, field_label(name)) if c == 0 else (":", 0.6, field_label(name))
+                ax.plot(x, grid.to_fields(true_fields[i])[c], "k", lw=lw, ls=ls, label=f"{lab}, simulation")
+                ax.plot(x, grid.to_fields(est_fields[i])[c], "r", lw=lw, ls=ls, label=f"{lab}, observer")
+            ax.set_title(f"t = {tt:g}: simulation (black), observer (red)", fontsize=10)
+        axes[0, 0].legend(fontsize=7, ncol=2, loc="upper right")
         axes[-1, 0].set_xlabel("x")
         return fig
     fig = new_figure((11, 2.0 * n + 0.8))
@@ -130,8 +133,8 @@ def fig11_sensor_error(modes, err_lstsq, err_exact):
     return fig
 
 
-def fig12_mode_energy(grid, weights, modes, which, x_sensor):
-    """Fig. 12: local kinetic energy E_y(x) of selected modes with the sensor position marked."""
+def fig12_mode_energy(grid, weights, modes, which, x_sensor, sensor: str = "sensor s"):
+    """Fig. 12: local kinetic energy E_y(x) of selected modes with the sensor position marked (``sensor``: its words)."""
     which = [j for j in which if j <= modes.shape[1]]
     fig = new_figure((7, 1.8 * len(which)))
     axes = fig.subplots(len(which), 1, sharex=True, squeeze=False)
@@ -139,7 +142,11 @@ def fig12_mode_energy(grid, weights, modes, which, x_sensor):
     for ax, j in zip(axes[:, 0], which):
         ax.plot(x, local_energy(grid, weights, modes[:, j - 1]), "k")
         if x_sensor is not None:
-            ax.axvline(x_sensor, color="r", ls="--")
-        ax.set_ylabel(f"E_y, mode {j}")
+            ax.axvline(x_sensor, color="r", ls="--", label=sensor)
+        ax.set_ylabel(f"mode {j}", fontsize=9)
+    if x_sensor is not None:
+        axes[0, 0].legend(fontsize=8, loc="upper right")
+    axes[0, 0].set_title("local energy of POD modes along x (energy integrated over the other directions)",
+                         fontsize=9)
     axes[-1, 0].set_xlabel("x")
     return fig

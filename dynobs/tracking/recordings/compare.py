@@ -190,9 +190,9 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
             for name, v in res.validations.items():
                 est = v.E_est if q == "energy" else v.Y_est[ROWS[q]]
                 rec.log_series(f"compare/{q}/{name}", t, est[n0::st])
-                # the observer wide, so that an estimator on top of it (the true Kalman filter) leaves it visible
+                # the observer wider, so that an estimator drawn over it (the true Kalman filter) leaves its edges visible
                 rec.log_series_style(f"compare/{q}/{name}", name=name, color=colour[name],
-                                     width=2.5 if name == obs else 1.0)
+                                     width=2.0 if name == obs else 1.2)
                 peaks[q][name] = float(np.nanmax(np.abs(est[n0:])))
         n_range = (int(rec.index(res.test.t[0])[0]), int(rec.index(res.test.t[-1])[0]))
         label = {"energy": "E", "y1": "y₁", "y10": "y₁₀", "y20": "y₂₀"}

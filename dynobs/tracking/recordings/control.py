@@ -46,20 +46,20 @@ def numbers_rows(res: ControlResult) -> list[tuple[str, object]]:
     """The closed-loop table's rows (label, value), read from the metrics the control task writes;
     the true-system rows only where the reference LQG was computed."""
     m = res.metrics
-    rows = [("energy reduction, %", m.get("energy_reduction")), ("c_p r.m.s. reduction, %", m.get("cp_rms_reduction")),
+    rows = [("E reduction, %", m.get("energy_reduction")), ("c_p r.m.s. reduction, %", m.get("cp_rms_reduction")),
             ("u r.m.s.", m.get("u_rms")), ("ρ closed loop", m.get("rho_closed_loop")),
-            ("FIT E, identification (both inputs), %", m.get("fit_energy_both"))]
-    if res.reference is not None:
-        rows += [("true-system LQG: energy reduction, %", m.get("ref_energy_reduction")),
-                 ("true-system LQG: c_p reduction, %", m.get("ref_cp_rms_reduction")),
-                 ("true-system LQG: u r.m.s.", m.get("ref_u_rms"))]
+            ("FIT E of the model (s and u), %", m.get("fit_energy_both"))]
+    if res.reference is not None:  # the LQG of the true system
+        rows += [("true LQG: E reduction, %", m.get("ref_energy_reduction")),
+                 ("true LQG: c_p reduction, %", m.get("ref_cp_rms_reduction")),
+                 ("true LQG: u r.m.s.", m.get("ref_u_rms"))]
     return rows
 
 
 def _numbers(res: ControlResult) -> str:
     """The closed-loop table; a row whose metric is missing shows "—" (a test reads that none does)."""
     return metrics_table([(label, "—" if v is None else v) for label, v in numbers_rows(res)],
-                         header=("closed loop", ""))
+                         header=("closed loop (true LQG: of the true system)" if res.reference is not None else "closed loop", ""))
 
 
 def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Identity) -> Path:
@@ -102,7 +102,7 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
                                   root="control/fields", names=("open", "closed"),
                                   colours=(OPEN_STYLE[1], CLOSED_STYLE[1]))
             root = rrb.Horizontal(time_col, rrb.Vertical(*views, name="fields, open vs closed loop"), numbers,
-                                  column_shares=[0.42, 0.4, 0.18], name=f"control run {ident.name}")
+                                  column_shares=[0.42, 0.33, 0.25], name=f"control run {ident.name}")
         else:
             root = rrb.Horizontal(time_col, numbers, column_shares=[0.75, 0.25], name=f"control run {ident.name}")
         rec.send_blueprint(rrb.Blueprint(root, *panels(timeline=rec.timeline, fps=playback_fps(*n_range))))
