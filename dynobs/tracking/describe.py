@@ -78,8 +78,8 @@ def flow_words(solver_cfg: Any, solver_name: str | None = None, field: str | Non
 
 
 def field_label(component: str) -> str:
-    """The name of a field component in a title: ``"re"`` (of a complex q) reads ``"Re q"``."""
-    return "Re q" if component == "re" else component
+    """The name of a field component in a title: ``"re"``, ``"im"`` (of a complex q) read ``"Re q"``, ``"Im q"``."""
+    return {"re": "Re q", "im": "Im q"}.get(component, component)
 
 
 #: the parameters of Figure 10 held fixed while the other is swept

@@ -100,6 +100,9 @@ def sweep_numbers(summary: pd.DataFrame, key: str, source: str) -> dict:
 #: published ranges (the paper gives a value inside a range): a number inside is scored "within range"
 PAPER_RANGES: dict[str, tuple[float, float]] = {"k_plateau": (40.0, 50.0)}  # §4.6, Fig. 10(b): "k = 40-50"
 
+#: counts, whose difference is told as a count (a mode index: "-1", not "-4.5%")
+COUNTS = frozenset({"first_mode_at_sensor"})
+
 #: captions of the figures, by the start of their file name, in the paper's order
 CAPTIONS: tuple[tuple[str, str], ...] = (
     ("fig02", "Fig. 2: neutral curve of the local stability analysis, ω against x (§2.2)."),
@@ -167,6 +170,8 @@ def difference(key: str, pub: Published, ours: float) -> str:
         return f"{ours - edge:+.3g} outside the paper's range {lo:g}–{hi:g}"
     if _percent(pub):
         return f"{ours - paper:+.2f} points"
+    if key in COUNTS:
+        return f"{ours - paper:+g}"
     return f"{100 * (ours - paper) / paper:+.1f}%"
 
 

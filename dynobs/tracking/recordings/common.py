@@ -6,7 +6,7 @@ so the id says which layout a recording needs: ``dynobs observer <solver>``,
 ``dynobs sweep <sweep directory name>`` (one layout: the job's signals and numbers),
 one recording per job named by the overrides that distinguish it (``pod.k=20
 ident.section=3``), and the sweep's own ``sweep.rrd`` is ``dynobs sweep <sweep
-directory name> · summary`` (its own layout: Figure 10 and the tables). So
+directory name> summary`` (its own layout: Figure 10 and the tables). So
 ``rerun <sweep>/sweep.rrd <sweep>/*/run.rrd`` lists the summary and the jobs under two
 neighbouring headings, and whichever is selected fills every view of its layout.
 """
@@ -60,7 +60,7 @@ def job_name(overrides: str, common: Sequence[str] = ()) -> str:
 
 def sweep_application_id(sweep_dir: Path, *, summary: bool = False) -> str:
     """The application id shared by a sweep's jobs, or (``summary=True``) that of its ``sweep.rrd``."""
-    return f"dynobs sweep {Path(sweep_dir).name}" + (" · summary" if summary else "")
+    return f"dynobs sweep {Path(sweep_dir).name}" + (" summary" if summary else "")  # ASCII: Rerun rewrites others
 
 
 def run_identity(run_dir: Path, task: str, solver: str | None = None) -> Identity:

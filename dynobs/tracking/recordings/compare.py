@@ -2,13 +2,20 @@
 
 Layout, three columns:
 
-- **time series of the testing run** on the whole record: s, then E, y₁, y₁₀ and y₂₀ of
-  the simulation (black) and of every estimator (one colour each);
+- **time series of the testing run** on the whole record, one tab per group of
+  estimators (those of Figure 13, of Figure 14, the others, each with the observer,
+  a tab only where it has some): s, then E, y₁, y₁₀ and y₂₀ of the simulation (black)
+  and of the tab's estimators (one colour each, the same everywhere; the observer
+  wider, so that an estimator on top of it does not hide it). A view whose estimator
+  goes beyond ``CLIP_FACTOR`` times the simulation's largest value (the Galerkin
+  observer's start-up) has its y axis fixed to the simulation's range, and says so;
 - **fields** (Figure 15): per instant of ``validation.fields_at``, the simulation and
   every estimator's reconstruction (4.2b) stacked top to bottom on one colour scale,
   shown by one colour bar (2-D fields: y stretched, y <= 10; 1-D fields: curves on
-  one axis); the time-delay LSE study as FIT_E against q with the observer's FIT_E;
-- **numbers**: the comparison table, the claims of §5 with their verdicts, the studies.
+  one axis); the time-delay LSE study as FIT_E against q with the observer's FIT_E
+  (failed points marked at the bottom edge);
+- **numbers**, in short tabs: the FITs, the claims of §5 (a list, which wraps), the
+  comparison table in a few narrow tables, the studies, all metrics.
 
 References
 ----------

@@ -108,7 +108,7 @@ def stability_recording(res: StabilityResult, path: Path, ident: Identity) -> Pa
         items = [(_station_label(d), c) for d, c in zip(disp, colours)]
         _legend(rec, "stability/growth/legend", gr, items, x=0.6)
         _legend(rec, "stability/group_velocity/legend", vg, items, x=0.6)
-        _legend(rec, "stability/dispersion/legend", dr, items, x=0.05)
+        _legend(rec, "stability/dispersion/legend", dr, items, x=0.22)  # labels are centred: clear of the ticks
         v_paper = PAPER["group_velocity"].value
         P.draw_curve(rec, "stability/group_velocity/paper", vg, np.array([0.0, w_max]), np.array([v_paper] * 2),
                      colour=P.GREY, width=0.75)

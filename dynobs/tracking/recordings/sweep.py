@@ -2,7 +2,7 @@
 
 Mean (black) ± standard deviation (blue bars) over the learning sections, every job's
 FIT as a grey dot, points below the axis as arrows at its bottom edge with their value,
-and the summary and job tables. Its application id is the sweep's with " · summary"
+and the summary and job tables. Its application id is the sweep's with " summary"
 (:func:`~.common.sweep_application_id`), so its layout is its own: opened with the
 jobs, ``rerun <sweep>/sweep.rrd <sweep>/*/run.rrd`` lists it beside them and every
 view of whichever is selected is filled.
