@@ -399,7 +399,7 @@ def test_observer_recording_tables_have_every_value(gl_result, tmp_path: Path) -
     assert [r[0] for r in rows][:2] == ["FIT E, %", "FIT y₁, %"] and all(len(r) == 2 for r in rows)
     assert _empty_cells(path) == {}
     # the sensor is named as this flow's, not the boundary layer's wall shear
-    assert any("input sensor s (Re q averaged over a Gaussian" in (n or "") for n in read_recording_info(path).view_names)
+    assert any("input sensor s (Re q over a Gaussian (σ = 1) at x = -7)" in (n or "") for n in read_recording_info(path).view_names)
     assert not any("wall shear" in (n or "") for n in read_recording_info(path).view_names)
 
 
@@ -488,3 +488,46 @@ def test_report_differences_are_points_for_percentages_and_ranges_score_within(t
                        "![control_energy/fig16_control.png](control_energy/fig16_control.png)",
                        "![control_cp/fig16_control.png](control_cp/fig16_control.png)"]
     assert "*Fig. 16:" in text and "*Fig. 8:" in text
+
+
+# ---- the screenshot tool: a recording is selected by serving it alone ---------------------------------------
+
+
+def _screenshot_tool():
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "tools" / "rrd_screenshots.py"
+    spec = importlib.util.spec_from_file_location("rrd_screenshots", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_screenshot_tool_serves_each_selected_recording_alone_and_prints_each_png(tmp_path: Path, monkeypatch) -> None:
+    tool = _screenshot_tool()
+    files = []
+    for rid in ("sweep-x", "0-abc", "1-def"):
+        with RunRecording(tmp_path / f"{rid}.rrd", recording_id=rid, name=rid) as rec:
+            rec.log_text("metrics", "| a | b |\n|:--|--:|\n| x | 1 |")
+        files.append(tmp_path / f"{rid}.rrd")
+    assert tool.pick(files, ["0-abc", str(files[2])]) == [("0-abc", files[1]), ("1-def", files[2])]
+    with pytest.raises(SystemExit, match="recording ids: 0-abc, 1-def, sweep-x"):
+        tool.pick(files, ["no-such-id"])
+    served, printed = [], []
+
+    def fake_shoot(fs, png, **kw):  # what a viewer instance would hold, and the PNG it writes
+        served.append(list(fs))
+        png.write_bytes(b"png")
+        return png
+
+    monkeypatch.setattr(tool, "shoot_served", fake_shoot)
+    monkeypatch.setattr(tool.shutil, "which", lambda name: "/usr/bin/" + name)
+
+    def on_saved(p: Path) -> None:
+        assert p.is_file()  # printed once written, before the next viewer starts
+        printed.append(p.name)
+
+    tool.screenshots(files, tmp_path, "sweep", wait=0, timeout=0, width=10, height=10, select=["sweep-x", "1-def"],
+                     on_saved=on_saved)
+    assert served == [files, [files[0]], [files[2]]]  # all together, then each selected one alone
+    assert printed == ["sweep.png", "sweep_sweep-x.png", "sweep_1-def.png"]

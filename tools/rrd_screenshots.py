@@ -17,6 +17,8 @@ one canvas: the page has no text to click. So ``--select`` (recording ids, read 
 each file with Rerun's own reader, or file paths) and ``--each`` (every file) serve
 each selected recording *alone*, in a viewer instance of its own, and shoot it
 (``<name>_<recording id>.png``). Each PNG's path is printed as soon as it is written.
+``--click X,Y ...`` then clicks at those page pixels one after the other (a tab of the
+layout: on a canvas, a place is all there is to click) and shoots after each.
 
 Requirements (not installed by the project): Debian's ``chromium`` package
 (``apt-get install -y chromium``) and ``pip install playwright``; the browser is the
@@ -154,8 +156,9 @@ def label_of(path: Path) -> str:
 
 
 def shoot_served(files: list[Path], png: Path, *, wait: float, timeout: float, width: int, height: int,
-                 chromium: str) -> Path:
-    """Serve ``files`` in a viewer instance of their own, load it in Chromium, save ``png``."""
+                 chromium: str, clicks: list[tuple[int, int]] = (), on_saved=print) -> Path:
+    """Serve ``files`` in a viewer instance of their own, load it in Chromium, save ``png``; then, per
+    entry of ``clicks``, click there (page pixels: a tab of the layout) and save ``<png stem>_click<i>.png``."""
     from playwright.sync_api import sync_playwright
 
     grpc_port, web_port = free_port(), free_port()
@@ -171,6 +174,11 @@ def shoot_served(files: list[Path], png: Path, *, wait: float, timeout: float, w
             page.goto(url)
             cdp = page.context.new_cdp_session(page)
             settle_and_shoot(page, cdp, png, wait, timeout)
+            for i, (x, y) in enumerate(clicks, 1):
+                on_saved(png)
+                page.mouse.click(x, y)
+                png = settle_and_shoot(page, cdp, png.with_name(f"{png.stem.split('_click')[0]}_click{i}.png"),
+                                       min(wait, 5), timeout)
             browser.close()
     except BaseException:
         stop(proc)
@@ -182,7 +190,8 @@ def shoot_served(files: list[Path], png: Path, *, wait: float, timeout: float, w
 
 
 def screenshots(files: list[Path], out: Path, name: str, *, wait: float, timeout: float, width: int,
-                height: int, select: list[str], each: bool = False, on_saved=print) -> list[Path]:
+                height: int, select: list[str], each: bool = False, clicks: list[tuple[int, int]] = (),
+                on_saved=print) -> list[Path]:
     """Serve ``files`` together and save ``<out>/<name>.png``; then each selected recording alone.
 
     ``select`` (recording ids or files) and ``each`` (every file) give one more PNG per
@@ -195,7 +204,8 @@ def screenshots(files: list[Path], out: Path, name: str, *, wait: float, timeout
     alone = pick(files, select) if select else []
     if each:
         alone += [(label_of(f), f) for f in files if f not in {p for _, p in alone}]
-    kw = dict(wait=wait, timeout=timeout, width=width, height=height, chromium=chromium)
+    kw = dict(wait=wait, timeout=timeout, width=width, height=height, chromium=chromium, clicks=list(clicks),
+              on_saved=on_saved)
     saved: list[Path] = []
     if not alone or len(files) > 1:
         saved.append(shoot_served(files, out / f"{name}.png", **kw))
@@ -218,6 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--select", nargs="*", default=[],
                     help="recording ids (or files) to shoot as well, each served alone in a viewer of its own")
     ap.add_argument("--each", action="store_true", help="shoot every file alone as well (one viewer each)")
+    ap.add_argument("--click", nargs="*", default=[], metavar="X,Y",
+                    help="after each screenshot, click at page pixel X,Y (e.g. a tab) and shoot again")
     args = ap.parse_args(argv)
     missing = [str(f) for f in args.files if not f.is_file()]
     if missing:
@@ -228,10 +240,17 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         print(f"error: --size must be WIDTHxHEIGHT, e.g. 1280x800; got {args.size!r}", file=sys.stderr)
         return 1
+    try:
+        clicks = [tuple(int(v) for v in c.split(",")) for c in args.click]
+        if any(len(c) != 2 for c in clicks):
+            raise ValueError
+    except ValueError:
+        print(f"error: --click takes X,Y page pixels, e.g. 120,50; got {args.click}", file=sys.stderr)
+        return 1
     args.out.mkdir(parents=True, exist_ok=True)
     name = args.name or args.files[0].resolve().parent.name
     screenshots(args.files, args.out, name, wait=args.wait, timeout=args.timeout, width=width, height=height,
-                select=args.select, each=args.each, on_saved=lambda p: print(p, flush=True))
+                select=args.select, each=args.each, clicks=clicks, on_saved=lambda p: print(p, flush=True))
     return 0
 
 

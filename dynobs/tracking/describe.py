@@ -4,7 +4,7 @@ Figures, recordings and reports name the sensors and the flow of the run they sh
 never those of the boundary layer by default: a wall-shear sensor of Eq. (2.3) of [1]
 (``solver.sensor_s``: position ``x`` and width) reads "wall shear at x = 200", a sensor
 that averages the field with a Gaussian kernel (``solver.x_s``, ``solver.sigma_sensor``:
-the Ginzburg–Landau flow) reads "Re q averaged over a Gaussian of width 1 at x = -7";
+the Ginzburg–Landau flow) reads "Re q over a Gaussian (σ = 1) at x = -7";
 the flow itself is the first line of its solver's module docstring.
 
 References
@@ -49,13 +49,11 @@ def _sensor(solver_cfg: Any, wall: str, x_key: str) -> tuple[str, float | None]:
     """The words of a sensor: a wall-shear strip (``<wall>.x``/``.width``) or a Gaussian kernel (``<x_key>``)."""
     w = getattr(solver_cfg, wall, None)
     if w is not None and hasattr(w, "x"):
-        width = getattr(w, "width", None)
-        return (f"wall shear over [{w.x:g}, {w.x + width:g}]" if width else f"wall shear at x = {w.x:g}"), float(w.x)
+        return f"wall shear at x = {w.x:g}", float(w.x)
     x = getattr(solver_cfg, x_key, None)
     if x is not None:
         sigma = getattr(solver_cfg, "sigma_sensor", None)
-        kernel = f"a Gaussian of width {sigma:g}" if sigma is not None else "a Gaussian"
-        return f"Re q averaged over {kernel} at x = {x:g}", float(x)
+        return f"Re q over a Gaussian{'' if sigma is None else f' (σ = {sigma:g})'} at x = {x:g}", float(x)
     return "the solver's sensor", None
 
 

@@ -58,8 +58,10 @@ def numbers_rows(res: ControlResult) -> list[tuple[str, object]]:
 
 def _numbers(res: ControlResult) -> str:
     """The closed-loop table; a row whose metric is missing shows "—" (a test reads that none does)."""
-    return metrics_table([(label, "—" if v is None else v) for label, v in numbers_rows(res)],
-                         header=("closed loop", ""))
+    table = metrics_table([(label, "—" if v is None else v) for label, v in numbers_rows(res)],
+                          header=("closed loop", ""))
+    return table + ("\n\ntrue LQG: the LQG controller designed on the true system (the reference)."
+                    if res.reference is not None else "")
 
 
 def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Identity) -> Path:
@@ -93,8 +95,7 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
         time_col = rrb.Vertical(*ts_views, name=f"testing run, open and closed loop, against {rec.timeline}")
         rec.log_text("metrics/control", _numbers(res))
         rec.log_text("metrics/all", all_metrics_table(res.metrics))
-        numbers = rrb.Tabs(rrb.TextDocumentView(origin="/metrics/control", name="closed loop"
-                                                + (" (true LQG: of the true system)" if ref is not None else "")),
+        numbers = rrb.Tabs(rrb.TextDocumentView(origin="/metrics/control", name="closed loop"),
                            rrb.TextDocumentView(origin="/metrics/all", name="all metrics"), name="numbers")
         if fields:
             comp = res.window.grid.components[0]
