@@ -42,7 +42,7 @@ class Identity:
     sweep: bool = False  #: a job of a multirun (its layout has room for the sweep's curves)
 
 
-def _sweep_overrides(sweep_dir: Path) -> list[str]:
+def sweep_overrides(sweep_dir: Path) -> list[str]:
     """The multirun's own command-line overrides (``multirun.yaml``), or [] if unreadable."""
     try:
         from omegaconf import OmegaConf
@@ -80,7 +80,7 @@ def run_identity(run_dir: Path, task: str, solver: str | None = None) -> Identit
     props = {k: v for k, v in props.items() if v}
     rid = str(row.get("run_id") or run_dir.name)
     if (run_dir.parent / "multirun.yaml").exists():
-        name = job_name(overrides, _sweep_overrides(run_dir.parent)) or run_dir.name
+        name = job_name(overrides, sweep_overrides(run_dir.parent)) or run_dir.name
         return Identity(sweep_application_id(run_dir.parent), rid, name, props, sweep=True)
     app = f"dynobs {task}" + (f" {solver}" if task == "observer" and solver else "")
     return Identity(app, rid, run_dir.name, props)

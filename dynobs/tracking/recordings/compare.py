@@ -237,7 +237,7 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
         if qv is not None:
             middle.append(qv)
         cols = [time_col] + ([rrb.Tabs(*middle, name="fields and studies")] if middle else []) + [numbers]
-        shares = [0.4, 0.33, 0.27] if middle else [0.6, 0.4]
+        shares = [0.47, 0.27, 0.26] if middle else [0.62, 0.38]  # a wide time column: the viewer ticks by width
         root = rrb.Horizontal(*cols, column_shares=shares, name=f"estimators compared, {ident.name}")
         rec.send_blueprint(rrb.Blueprint(root, *panels(timeline=rec.timeline, fps=playback_fps(*n_range))))
     return path

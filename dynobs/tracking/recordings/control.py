@@ -104,7 +104,7 @@ def control_recording(cfg: RunConfig, res: ControlResult, path: Path, ident: Ide
                                   root="control/fields", names=("open", "closed"),
                                   colours=(OPEN_STYLE[1], CLOSED_STYLE[1]))
             root = rrb.Horizontal(time_col, rrb.Vertical(*views, name="fields, open vs closed loop"), numbers,
-                                  column_shares=[0.42, 0.33, 0.25], name=f"control run {ident.name}")
+                                  column_shares=[0.48, 0.28, 0.24], name=f"control run {ident.name}")
         else:
             root = rrb.Horizontal(time_col, numbers, column_shares=[0.75, 0.25], name=f"control run {ident.name}")
         rec.send_blueprint(rrb.Blueprint(root, *panels(timeline=rec.timeline, fps=playback_fps(*n_range))))

@@ -279,7 +279,7 @@ def observer_recording(cfg: RunConfig, res: ObserverResult, path: Path, ident: I
             middle = rrb.Tabs(rrb.Vertical(*field_views, name="fields (Fig. 9)"), *mode_views,
                               name="fields and POD modes")
             right = rrb.Vertical(numbers, eig_view, row_shares=[1.1, 1.0], name="numbers and POD spectrum")
-            root = rrb.Horizontal(time_col, middle, right, column_shares=[0.39, 0.42, 0.19],
+            root = rrb.Horizontal(time_col, middle, right, column_shares=[0.48, 0.33, 0.19],
                                   name=f"observer run {ident.name}")
         elif ident.sweep:
             root = sweep_layout(time_col, numbers)

@@ -23,7 +23,7 @@ import rerun.blueprint as rrb
 from .. import plot2d as P
 from ..describe import fixed_parameters
 from ..rerun import RunRecording
-from .common import Identity, job_name, panels
+from .common import Identity, sweep_overrides, job_name, panels
 from .observer import SWEEP_ENTITY
 
 LABELS = {"ident.n_snap": "N_snap", "pod.k": "k (POD modes)"}
@@ -70,16 +70,23 @@ def _fig10(rec: RunRecording, df: pd.DataFrame, summary: pd.DataFrame, key: str)
     return frame
 
 
-def _tables(df: pd.DataFrame, summary: pd.DataFrame, keys: list[str]) -> str:
+def _tables(df: pd.DataFrame, summary: pd.DataFrame, keys: list[str], common: list[str] = ()) -> str:
+    """The per-point and per-job tables; jobs in the order of the swept keys (and section), named by the
+    overrides that tell them apart (``common``: the sweep's own, left out)."""
     cols = [c for c in (*keys, "n_jobs", "n_ok", "n_failed", "n_diverged", "fit_energy_mean", "fit_energy_std",
                         "fit_cp_mean") if c in summary]
-    lines = ["### per point", "| " + " | ".join(cols) + " |", "|" + "--:|" * len(cols)]
+    short = {"n_jobs": "jobs", "n_ok": "ok", "n_failed": "failed", "n_diverged": "diverged",
+             "fit_energy_mean": "FIT E", "fit_energy_std": "± std", "fit_cp_mean": "FIT c_p", **LABELS}
+    heads = [short.get(c, c).split(" ")[0] if c in LABELS else short.get(c, c) for c in cols]
+    lines = ["### per point (FIT in %: mean and std over the jobs)", "| " + " | ".join(heads) + " |",
+             "|" + "--:|" * len(cols)]
     for _, r in summary.sort_values(keys).iterrows():
         lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
     lines += ["", "### jobs", "| job | status | FIT E |", "|:--|:--|--:|"]
-    for _, r in df.iterrows():
+    order = [k for k in (*keys, "ident.section") if k in df]
+    for _, r in (df.sort_values(order, kind="stable") if order else df).iterrows():
         fit = pd.to_numeric(pd.Series([r.get("fit_energy")]), errors="coerce").iloc[0]
-        name = job_name(str(r.get("overrides") or "")) or Path(str(r.get("run_dir", ""))).name
+        name = job_name(str(r.get("overrides") or ""), common) or Path(str(r.get("run_dir", ""))).name
         lines.append(f"| {name} | {r.get('status')} | {fit:.4g} |")
     return "\n".join(lines)
 
@@ -101,7 +108,7 @@ def sweep_recording(path: Path, df: pd.DataFrame, summary: pd.DataFrame, keys: l
     with RunRecording(path, application_id=ident.application_id, recording_id=ident.recording_id,
                       name=ident.name, properties=ident.properties) as rec:
         frame = _fig10(rec, df, summary, keys[0]) if len(keys) == 1 and keys[0] in summary else None
-        rec.log_text(f"{SWEEP_ENTITY}/summary", _tables(df, summary, keys))
+        rec.log_text(f"{SWEEP_ENTITY}/summary", _tables(df, summary, keys, sweep_overrides(Path(path).parent)))
         what = LABELS.get(keys[0], keys[0]) if len(keys) == 1 else ", ".join(keys)
         fixed = fixed_parameters(df, keys)
         at = "".join(f"; {LABELS.get(k, k).split(' ')[0]} = {v:g}" for k, v in fixed.items())
