@@ -199,7 +199,7 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
                 rec.log_series(f"compare/{q}/{name}", t, est[n0::st])
                 # the observer wider, so that an estimator drawn over it (the true Kalman filter) leaves its edges visible
                 rec.log_series_style(f"compare/{q}/{name}", name=name, color=colour[name],
-                                     width=2.0 if name == obs else 1.2)
+                                     width=3.0 if name == obs else 1.0)
                 peaks[q][name] = float(np.nanmax(np.abs(est[n0:])))
         n_range = (int(rec.index(res.test.t[0])[0]), int(rec.index(res.test.t[-1])[0]))
         label = {"energy": "E", "y1": "y₁", "y10": "y₁₀", "y20": "y₂₀"}
