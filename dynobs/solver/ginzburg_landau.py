@@ -87,6 +87,11 @@ def signal_names(cfg: Config) -> list[str]:
     return ["s", "cp"]
 
 
+def sensor_words(cfg: Config) -> tuple[str, str]:
+    """What the sensors s and cp are, in words: Re q averaged over Gaussian kernels."""
+    return tuple(f"Re q over a Gaussian (σ = {cfg.sigma_sensor:g}) at x = {x:g}" for x in (cfg.x_s, cfg.x_cp))
+
+
 def snapshot_x_range(cfg: Config) -> tuple[float, float]:
     """Streamwise extent of the snapshot window (``solver.window``)."""
     return float(cfg.window[0]), float(cfg.window[1])

@@ -22,7 +22,9 @@ source provides
     the sensor signals its datasets hold (``s``, ``cp``, arrays), or None if known only
     when the data are read;
 ``snapshot_x_range(cfg)``
-    streamwise extent of the snapshot window.
+    streamwise extent of the snapshot window;
+``sensor_words(cfg)``
+    what the sensors s and cp are, in words, for titles and reports.
 
 The optional capabilities and the functions they stand for:
 
@@ -93,6 +95,8 @@ class Source(Protocol):
     def signal_names(self, cfg: Any) -> list[str] | None: ...
 
     def snapshot_x_range(self, cfg: Any) -> tuple[float, float]: ...
+
+    def sensor_words(self, cfg: Any) -> tuple[str, str]: ...
 
 
 def get_source(name: str) -> ModuleType:

@@ -32,7 +32,8 @@ References
     capture and control perturbation energy in noise amplifiers".
 """
 
-from .config import GRID_PRESETS, Config, input_sensor_x, resolve_grid, signal_names, snapshot_x_range, validate
+from .config import (GRID_PRESETS, Config, input_sensor_x, resolve_grid, sensor_words, signal_names,
+                     snapshot_x_range, validate)
 from .operators import BlasiusSystem, build_system
 from .loops import actuator_response, impulse_response_state, simulate_closed_loop
 from .full import full_system
@@ -45,7 +46,7 @@ capabilities = frozenset({"simulate", "noise_response", "actuator", "closed_loop
 paper_flow = True
 
 __all__ = [
-    "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "signal_names", "snapshot_x_range",
+    "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "signal_names", "snapshot_x_range", "sensor_words",
     "capabilities", "paper_flow", "full_system", "BlasiusSystem", "build_system",
     "ImpulseResponse", "actuator_response", "draw_noise", "impulse_response", "noise_response", "simulate",
     "simulate_closed_loop", "impulse_response_state",

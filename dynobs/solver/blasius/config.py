@@ -255,6 +255,11 @@ def signal_names(cfg: Config) -> list[str]:
     return names
 
 
+def sensor_words(cfg: Config) -> tuple[str, str]:
+    """What the sensors s and cp are, in words: wall shear (2.3) over their strips."""
+    return f"wall shear at x = {cfg.sensor_s.x:g}", f"wall shear at x = {cfg.sensor_cp.x:g}"
+
+
 def snapshot_x_range(cfg: Config) -> tuple[float, float]:
     """Streamwise extent of the snapshot window (``solver.snapshot``)."""
     return float(cfg.snapshot.x_min), float(cfg.snapshot.x_max)
