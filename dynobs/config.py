@@ -21,6 +21,7 @@ from .control import ControlConfig
 from .data.config import DataConfig
 from .galerkin.rom import GalerkinConfig
 from .ident import IdentConfig
+from .ident.horizons import plan_horizons
 from .pod import PODConfig
 from .solver.base import REGISTRY, get_solver
 from .stability.config import StabilityConfig, VerifyConfig
@@ -193,32 +194,7 @@ def make_plan(cfg: RunConfig) -> Plan:
         raise ValueError(
             f"ident.order={i.order} must equal pod.k={p.k} for the observer in POD coordinates; set ident.order=null"
         )
-    if i.method == "markov":  # P Markov parameters (dynobs.ident.markov): order <= P, and enough samples
-        p_max = i.max_past_horizon or i.n_snap // 3
-        if i.past_horizon is None and p_max < order:
-            raise ValueError(
-                f"ident.n_snap={i.n_snap} is too short for order {order}: the past horizon is searched up to "
-                f"{p_max} (ident.max_past_horizon, default n_snap/3) < order; raise ident.n_snap or lower pod.k"
-            )
-        if i.past_horizon is not None and not order <= i.past_horizon < i.n_snap // 2:
-            raise ValueError(
-                f"ident.past_horizon={i.past_horizon} must lie in [order {order}, n_snap/2 = {i.n_snap // 2}); "
-                "set it in that range or null (chosen from the data)"
-            )
-    else:  # the subspace method's block-Hankel matrices (dynobs.ident.subspace)
-        if i.past_horizon is not None and i.instruments == "past_inputs" and i.past_horizon < order:
-            raise ValueError(
-                f"ident.past_horizon={i.past_horizon} must be >= the model order {order} "
-                "(past-input instruments need p * n_inputs >= order)"
-            )
-        p_min = order if i.past_horizon is None else i.past_horizon  # the shortest past horizon the run can use
-        rows = p_min * (1 + (order if i.instruments == "past_inputs_outputs" else 0)) + i.future_horizon
-        if i.n_snap - p_min - i.future_horizon + 1 <= rows:  # Hankel columns <= rows: see dynobs.ident
-            raise ValueError(
-                f"ident.n_snap={i.n_snap} samples are too few for ident.future_horizon={i.future_horizon} and a "
-                f"past horizon of {p_min}: need n_snap > {rows + p_min + i.future_horizon - 1}; raise ident.n_snap "
-                "or shorten the horizons"
-            )
+    plan_horizons(i.n_snap, order, 1, i)  # the horizon rules of ident.method (dynobs.ident.horizons)
     v = cfg.validation
     v.validate(t_test_end)
     lo, hi = v.window

@@ -150,15 +150,7 @@ def identify_control_model(cfg: RunConfig, plan: Plan, learn: Dataset,
     sec = plan.section
     inputs = np.vstack([learn.s[sec], learn.sensors["u"][sec]])
     y = Y_learn[:, sec]
-    opts = cfg.ident
-    p = opts.past_horizon
-    if p is None:  # the estimated delay (from s), within what the section supports with two inputs
-        p_max = ident_mod.max_past_horizon(plan.n_snap, opts.future_horizon, 2, y.shape[0])
-        p = max(-(-plan.order // 2), ident_mod.estimate_delay(inputs, y, max_lag=max(plan.order, p_max)))
-    model = ident_mod.identify_subspace(  # two inputs: the subspace method (ident.method=subspace)
-        inputs, y, plan.order, past_horizon=p, future_horizon=opts.future_horizon,
-        instruments=opts.instruments, stabilize=opts.stabilize, estimate_x0=opts.estimate_x0,
-        instrument_energy=opts.instrument_energy)
+    model = ident_mod.identify(inputs, y, plan.order, cfg.ident)  # two inputs, any ident.method
     return model, control_model(model, learn.s[sec], learn.sensors["cp"][sec], y)
 
 

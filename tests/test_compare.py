@@ -145,8 +145,8 @@ def test_lse_sweep_figure(tmp_path):
 
 def test_multi_sensor_observer_reproduces_a_two_input_system_under_the_default_ident():
     """The observer from two sensors (identification with several inputs) under the default
-    ``ident.method=markov`` (one input only) uses the subspace method: on noiseless data from a
-    known 2-input system its observer (4.3) reproduces the outputs."""
+    ``ident.method=markov``: on noiseless data from a known 2-input system its observer (4.3)
+    reproduces the outputs."""
     from types import SimpleNamespace
 
     import scipy.linalg as sla
@@ -164,7 +164,7 @@ def test_multi_sensor_observer_reproduces_a_two_input_system_under_the_default_i
     for t in range(N):
         Y[:, t] = C @ x
         x = A @ x + B @ U[:, t]
-    cfg = SimpleNamespace(ident=IdentConfig(past_horizon=6))
+    cfg = SimpleNamespace(ident=IdentConfig(ridge=0.0))
     assert cfg.ident.method == "markov"
     ob = identify_multi_input(cfg, SimpleNamespace(n_snap=N, order=n), U, Y)
     Y_e = np.zeros((n, N))

@@ -184,8 +184,8 @@ def test_identify_dispatches_and_reports():
     u = rng.standard_normal((1, 1200))
     y = simulate(A, B, C, D, u) + 1e-3 * rng.standard_normal((4, 1200))
     m = ident.identify(u, y, 4, IdentConfig(), C_w=np.ones((1, 4)))
-    assert m.horizon_criterion == "fpe" and 8 <= m.past_horizon <= 400
-    assert {"rho_A_w_uncorrected", "n_flow_poles_mirrored", "max_rho_w", "fpe_relative"} <= set(m.info)
+    assert m.horizon_criterion == IdentConfig().horizon_criterion and 8 <= m.past_horizon <= 400
+    assert {"rho_A_w_uncorrected", "n_flow_poles_mirrored", "max_rho_w", f"{m.horizon_criterion}_relative"} <= set(m.info)
     assert m.info["max_rho_w"] == pytest.approx(np.exp(-1 / 1200))
     assert rho(m.A + m.B @ np.ones((1, 4)) @ m.C) <= m.info["max_rho_w"] + 1e-9
     m2 = ident.identify(u, y, 4, IdentConfig(method="subspace", past_horizon=10, stabilize="reflect"))
@@ -214,10 +214,10 @@ def test_markov_errors_name_the_key():
     y = np.vstack([u, u])
     with pytest.raises(ValueError, match="ident.n_snap=60 is too short"):
         identify_markov(u, y, 30)
-    with pytest.raises(ValueError, match="ident.past_horizon=3 must be >= the model order 4"):
+    with pytest.raises(ValueError, match=r"ident.past_horizon=3 must lie in \[ceil\(order / n_inputs\) = 4"):
         identify_markov(u, np.vstack([y, y]), 4, past_horizon=3)
-    with pytest.raises(ValueError, match="one input"):
-        markov_parameters(np.vstack([u, u]), y, 5, 0.0)
+    with pytest.raises(ValueError, match="ident.regularization='tc' takes one input"):
+        identify_markov(np.vstack([u, u]), y, 2, regularization="tc")
 
 
 # ---- subspace (the paper's route) ---------------------------------------------------------------------
@@ -323,3 +323,115 @@ def test_subspace_reduced_rank_instruments_keep_exact_recovery():
     np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(A), atol=1e-8)
     with pytest.raises(ValueError, match="ident.instrument_energy=1.5"):
         identify_subspace(u, y, 20, past_horizon=60, future_horizon=8, instrument_energy=1.5)
+
+
+# ---- several inputs, the horizon rules, the criteria and the priors -----------------------------------
+
+
+def test_multi_input_markov_recovers_a_two_input_system():
+    """Two inputs: the lag-major Markov parameters and the block-shift realization are exact, rho(A) < 1."""
+    A, B, C, D = random_system(6, 2, 5, seed=11, r_hi=0.5)
+    u = np.random.default_rng(12).standard_normal((2, 2000))
+    y = simulate(A, B, C, D, u)
+    fit = markov_parameters(u, y, 50, ridge=0.0)
+    h = markov(A, B, C, D, 51)[1:]  # (50, n_y, 2)
+    np.testing.assert_allclose(fit.H, np.hstack(list(h)), atol=1e-9 * np.abs(h).max())
+    m = ident.identify(u, y, 6, IdentConfig(past_horizon=50, ridge=0.0))
+    assert m.B.shape == (6, 2) and m.D.shape == (5, 2)
+    np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(A), atol=1e-7)
+    np.testing.assert_allclose(m.markov(20)[1:], markov(A, B, C, D, 20)[1:], atol=1e-8 * np.abs(C @ B).max())
+    assert rho(m.A) < 1.0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_multi_input_realization_is_stable_for_any_data(seed):
+    rng = np.random.default_rng(20 + seed)
+    P, n_y, n_u = int(rng.integers(5, 20)), int(rng.integers(1, 5)), int(rng.integers(2, 4))
+    H = rng.standard_normal((n_y, P * n_u)) * np.exp(rng.uniform(-1, 3, P * n_u))
+    W = np.tril(rng.standard_normal((P * n_u, P * n_u))) + 3 * np.eye(P * n_u)
+    Q = hankel_gram(H, n_u)  # block (a, b) = sum_i h_{a+i+1}^T h_{b+i+1}: that of the zero-padded Hankel
+    Hfull = np.zeros((n_y * P, n_u * P))
+    for i in range(P):
+        for a in range(P - i):
+            Hfull[n_y * i : n_y * (i + 1), n_u * a : n_u * (a + 1)] = H[:, n_u * (i + a) : n_u * (i + a + 1)]
+    np.testing.assert_allclose(Q[: P * n_u, : P * n_u], Hfull.T @ Hfull, atol=1e-9 * np.abs(Q).max())
+    for n in (1, P):
+        r = stable_realization(H, n, W, n_u)
+        assert r.B.shape == (n, n_u) and rho(r.A) < 1.0
+
+
+def test_identify_takes_several_inputs_with_every_method():
+    A, B, C, D = random_system(4, 2, 4, seed=13, r_hi=0.6)
+    rng = np.random.default_rng(14)
+    u = rng.standard_normal((2, 1500))
+    y = simulate(A, B, C, D, u) + 1e-4 * rng.standard_normal((4, 1500))
+    for cfg in (IdentConfig(), IdentConfig(method="subspace", stabilize="reflect")):
+        m = ident.identify(u, y, 4, cfg)
+        assert m.B.shape == (4, 2)
+        np.testing.assert_allclose(sorted_eigs(m.A), sorted_eigs(A), atol=0.02)
+
+
+def test_plan_horizons_is_the_one_rule():
+    hz = ident.plan_horizons(2000, 90, 1, IdentConfig())
+    assert (hz.past, hz.past_min, hz.past_max) == (None, 180, 666)
+    hz2 = ident.plan_horizons(2000, 90, 2, IdentConfig())
+    assert (hz2.past_min, hz2.past_max) == (90, 500)  # ceil(2n / n_u), n_snap // (n_u + 2)
+    with pytest.raises(ValueError, match=r"ident.n_snap=200 is too short for order 90 .* at least 270"):
+        ident.plan_horizons(200, 90, 1, IdentConfig(n_snap=200))
+    with pytest.raises(ValueError, match=r"ident.past_horizon=40 must lie in \[ceil\(order / n_inputs\) = 45"):
+        ident.plan_horizons(2000, 90, 2, IdentConfig(past_horizon=40))
+    sub = IdentConfig(method="subspace")
+    hs = ident.plan_horizons(2000, 90, 2, sub)
+    assert hs.past_min == 45 and hs.past_max == ident.max_past_horizon(2000, sub.future_horizon, 2, 90)
+    with pytest.raises(ValueError, match="ident.future_horizon=2 too short"):
+        ident.plan_horizons(2000, 90, 1, IdentConfig(method="subspace", future_horizon=2), n_outputs=10)
+    with pytest.raises(ValueError, match="ident.n_snap=300 samples are too few"):
+        ident.plan_horizons(300, 90, 1, IdentConfig(method="subspace", instruments="past_inputs_outputs"))
+    # identify() applies the same rule to the data it receives
+    u = np.random.default_rng(0).standard_normal((2, 200))
+    with pytest.raises(ValueError, match="ident.n_snap=200 is too short for order 120 from 2 input"):
+        ident.identify(u, np.zeros((120, 200)), 120, IdentConfig())
+
+
+def test_short_record_warning_names_the_numbers():
+    hz = ident.plan_horizons(750, 90, 1, IdentConfig(n_snap=750))
+    msg = ident.check_record(750, 460, hz)
+    assert "ident.n_snap=750" in msg and "at most 250" in msg and "460 samples" in msg and ">= 1380" in msg
+    assert ident.check_record(2000, 460, ident.plan_horizons(2000, 90, 1, IdentConfig())) is None
+
+
+@pytest.mark.parametrize("criterion", ["fpe", "hq", "bic"])
+def test_horizon_criteria_find_a_convective_delay_under_noise(criterion):
+    """A delay of 37 lags and a noisy output: every criterion stops at the delay; BIC never beyond FPE."""
+    rng = np.random.default_rng(8)
+    N, D = 3000, 37
+    s = np.convolve(rng.standard_normal(N + 50), np.ones(4) / 2, "same")[:N]
+    y = np.zeros((3, N))
+    y[:, D:] = np.array([[1.0], [-0.5], [0.2]]) * s[None, : N - D]
+    y += 0.3 * rng.standard_normal(y.shape)
+    P, crit = fpe_horizon(s[None], y, 1, 400, 1e-8, criterion)
+    assert D <= P <= D + 10
+    P_fpe, _ = fpe_horizon(s[None], y, 1, 400, 1e-8, "fpe")
+    assert criterion != "bic" or P <= P_fpe
+
+
+@pytest.mark.parametrize("how", ["ml", "gcv", "tc", "dc", "delay"])
+def test_priors_choose_their_hyperparameters_from_the_data(how):
+    """A decaying FIR under strong output noise: the chosen prior predicts new data better than plain LS."""
+    rng = np.random.default_rng(30)
+    N, P = 300, 80
+    h = (0.9 ** np.arange(1, P + 1)) * np.cos(0.4 * np.arange(1, P + 1))
+    s = rng.standard_normal(N + 400)
+    y = np.convolve(s, np.r_[0.0, h])[: N + 400][None] + 3.0 * rng.standard_normal((1, N + 400))
+    u = s[None, :N]
+    fit_ls = markov_parameters(u, y[:, :N], P, 0.0)
+    m = identify_markov(u, y[:, :N], 2, past_horizon=P, regularization=how) if how != "ml" else None
+    from dynobs.ident.regularization import choose_prior
+    Phi = lagged(s[:N], P, P)
+    Yr = y[:, P:N]
+    prior = choose_prior(lagged_gram(s[:N], P, P), Phi @ Yr.T, np.sum(Yr**2, 1), Yr.shape[1], how, P_min=10)
+    assert np.isfinite(prior.gamma) and prior.gamma > 0 and 10 <= prior.P <= P
+    fit = markov_parameters(u, y[:, :N], prior.P, prior.gamma, prior.Kinv)
+    err = np.sum((np.pad(fit.H[0], (0, P - prior.P)) - h) ** 2)
+    assert err < np.sum((fit_ls.H[0] - h) ** 2)
+    assert m is None or rho(m.A) < 1.0

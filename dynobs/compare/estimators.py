@@ -108,23 +108,10 @@ class Estimate:
 def identify_multi_input(cfg: Any, plan: Any, U: np.ndarray, Y: np.ndarray) -> obs.Observer:
     """The identified observer (4.3) with several sensors as inputs, U (m, n_snap) and Y (k, n_snap).
 
-    Several inputs: the subspace method (``ident.method=markov`` takes one input). Its
-    options come from ``ident.*``; under the default ``ident.method=markov`` the paper's
-    recipe (``conf/ident/subspace.yaml``: past-input instruments, unstable poles reflected)
-    is used. The default past horizon is the estimated delay from the first sensor, at
-    least ceil(order / m) (past-input instruments need p m >= order).
+    Identified by :func:`dynobs.ident.identify` with ``ident.*`` (every method takes several
+    inputs; the horizons follow :func:`dynobs.ident.plan_horizons`).
     """
-    i = cfg.ident
-    m = U.shape[0]
-    p = i.past_horizon
-    if p is None:
-        p_max = ident_mod.max_past_horizon(plan.n_snap, i.future_horizon, m, Y.shape[0])
-        p = max(-(-plan.order // m), ident_mod.estimate_delay(U, Y, max_lag=max(plan.order, p_max)))
-    opts = {name: getattr(i, name) for name in ("future_horizon", "instruments", "stabilize", "estimate_x0",
-                                                 "instrument_energy")}
-    if i.method != "subspace":
-        opts.update(instruments="past_inputs", stabilize="reflect")
-    model = ident_mod.identify_subspace(U, Y, plan.order, past_horizon=p, **opts)
+    model = ident_mod.identify(U, Y, plan.order, cfg.ident, obs.c_least_squares(U, Y))  # several inputs, any method
     return obs.build_observer(model, U, Y)
 
 

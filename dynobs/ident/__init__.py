@@ -7,7 +7,9 @@ coordinates as the observer (4.3): A~_s = C A C^-1, L~ = C B.
 Modules, in the order of the default method (``ident.method=markov``,
 :func:`~dynobs.ident.methods.identify_markov`):
 
-``markov``    least-squares Markov parameters of the causal Wiener filter, past horizon by FPE
+``horizons``  the one home of the horizon rules (feasibility and ranges), used by the plan and every method
+``markov``    least-squares Markov parameters of the causal Wiener filter, past horizon by a criterion
+``regularization``  priors on the Markov parameters with hyperparameters from the data
 ``realize``   stable realization from the input-weighted, zero-padded Hankel matrix
 ``flow``      the correction of C that keeps A~_w (4.8) stable
 ``subspace``  the paper's MOESP/N4SID (``ident.method=subspace``), with pole reflection
@@ -20,11 +22,13 @@ References
 """
 
 from .config import IdentConfig
+from .horizons import Horizons, check_record, plan_horizons
 from .flow import FlowCorrection, stabilize_flow
-from .markov import MarkovFit, fpe_horizon, lagged, lagged_gram, markov_parameters
+from .markov import MarkovFit, fpe_horizon, inputs_gram, lagged, lagged_gram, lagged_inputs, markov_parameters
 from .methods import METHODS, identify, identify_markov
 from .model import StateSpace, spectral_radius
 from .realize import Realization, hankel_gram, stable_realization
+from .regularization import Prior, choose_prior
 from .refit import fit_input_matrices
 from .subspace import (INSTRUMENTS, STABILIZE, block_hankel, estimate_delay, identify_subspace,
                        max_past_horizon, stabilize_poles)
@@ -34,5 +38,6 @@ __all__ = [
     "spectral_radius", "MarkovFit", "markov_parameters", "fpe_horizon", "lagged", "lagged_gram",
     "Realization", "stable_realization", "hankel_gram", "FlowCorrection", "stabilize_flow",
     "fit_input_matrices", "block_hankel", "estimate_delay", "max_past_horizon", "stabilize_poles",
-    "INSTRUMENTS", "STABILIZE",
+    "INSTRUMENTS", "STABILIZE", "Horizons", "plan_horizons", "check_record", "inputs_gram", "lagged_inputs",
+    "Prior", "choose_prior",
 ]

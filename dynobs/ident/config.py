@@ -6,10 +6,17 @@ import math
 from dataclasses import dataclass
 
 from ..checks import require_finite
-from .subspace import INSTRUMENTS, STABILIZE
 
 #: ``ident.method`` -> what it is (the functions are registered in :data:`dynobs.ident.METHODS`)
 METHOD_NAMES = ("markov", "subspace")
+#: ``ident.instruments`` of the subspace method (:mod:`dynobs.ident.subspace`)
+INSTRUMENTS = ("past_inputs", "past_inputs_outputs")
+#: ``ident.stabilize`` of the subspace method
+STABILIZE = ("none", "reflect", "clip")
+#: ``ident.horizon_criterion`` (:func:`dynobs.ident.markov.fpe_horizon`)
+HORIZON_CRITERIA = ("fpe", "hq", "bic")
+#: ``ident.regularization`` (:mod:`dynobs.ident.regularization`)
+REGULARIZATIONS = ("ridge", "ml", "gcv", "tc", "dc", "delay")
 
 
 @dataclass
@@ -29,6 +36,8 @@ class IdentConfig:
     max_past_horizon: int | None = None  #: markov: largest P the criterion considers; None = n_snap // 3
     future_horizon: int = 5  #: subspace: f, in samples; (f - 1) * n_outputs >= order
     ridge: float = 1e-6  #: markov: relative Tikhonov regularisation of the input Gram matrix
+    horizon_criterion: str = "hq"  #: markov: how P is chosen when ident.past_horizon is null: fpe | hq | bic
+    regularization: str = "ridge"  #: markov: the prior on the Markov parameters (dynobs.ident.regularization)
     max_rho_w: float | None = None  #: markov: radius for the poles of A~_w (4.8); None = exp(-1/n_snap)
     instrument_energy: float | None = None  #: subspace: keep the principal components of U_p holding this energy
     stabilize: str = "none"  #: subspace: none | reflect | clip unstable poles before refitting B
@@ -45,6 +54,10 @@ class IdentConfig:
             raise ValueError(f"ident.method={self.method!r} is not one of {list(METHOD_NAMES)}")
         if self.instruments not in INSTRUMENTS:
             raise ValueError(f"ident.instruments={self.instruments!r} is not one of {list(INSTRUMENTS)}")
+        if self.horizon_criterion not in HORIZON_CRITERIA:
+            raise ValueError(f"ident.horizon_criterion={self.horizon_criterion!r} is not one of {list(HORIZON_CRITERIA)}")
+        if self.regularization not in REGULARIZATIONS:
+            raise ValueError(f"ident.regularization={self.regularization!r} is not one of {list(REGULARIZATIONS)}")
         if self.stabilize not in STABILIZE:
             raise ValueError(f"ident.stabilize={self.stabilize!r} is not one of {list(STABILIZE)}")
         if self.order is not None and self.order < 1:

@@ -67,10 +67,10 @@ def stabilize_flow(A: np.ndarray, B: np.ndarray, C: np.ndarray, C_w: np.ndarray,
 
     Parameters
     ----------
-    A : (n, n), B : (n, 1), C : (n_y, n)
+    A : (n, n), B : (n, n_u), C : (n_y, n)
         The identified model; rho(A) < radius is assumed (the observer itself is stable).
-    C_w : (1, n_y) ndarray
-        C~ of Eq. (4.6): s ~ C~ Y.
+    C_w : (n_u, n_y) ndarray
+        C~ of Eq. (4.6): s ~ C~ Y (one row per sensor).
     radius : float in (0, 1)
 
     Returns
@@ -109,8 +109,13 @@ def stabilize_flow(A: np.ndarray, B: np.ndarray, C: np.ndarray, C_w: np.ndarray,
         return FlowCorrection(C, rho0, rho0, 0, radius)
     P = np.linalg.inv(X)
     P = 0.5 * (P + P.T)
-    dK_u = -np.linalg.solve(1.0 + b.T @ P @ b, b.T @ P @ F)  # LQR gain, zero state weight (m states)
-    dK = dK_u @ Zu.T
-    C_new = C + C_w.T @ dK / nw
+    if b.shape[1] == 1:
+        dK_u = -np.linalg.solve(1.0 + b.T @ P @ b, b.T @ P @ F)  # LQR gain, zero state weight (m states)
+        dK = dK_u @ Zu.T
+        C_new = C + C_w.T @ dK / nw
+    else:  # several inputs: R = I, and dC = C~^+ dK so that C~ dC = dK
+        dK_u = -np.linalg.solve(np.eye(b.shape[1]) + b.T @ P @ b, b.T @ P @ F)
+        dK = dK_u @ Zu.T
+        C_new = C + np.linalg.pinv(C_w) @ dK
     rho1 = float(np.abs(np.linalg.eigvals(A + B @ (C_w @ C_new))).max())
     return FlowCorrection(C_new, rho0, rho1, m, radius)

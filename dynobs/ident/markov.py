@@ -43,16 +43,18 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.lib.stride_tricks import as_strided, sliding_window_view
 
+from .config import HORIZON_CRITERIA
+
 
 @dataclass(frozen=True)
 class MarkovFit:
-    """The least-squares FIR h_1..h_P of Y on the past of a scalar input.
+    """The least-squares FIR h_1..h_P of Y on the past of the inputs.
 
     Attributes
     ----------
-    H : (n_y, P) ndarray
-        H[:, j-1] = h_j.
-    chol : (P, P) ndarray
+    H : (n_y, P n_u) ndarray
+        H[:, (j-1) n_u : j n_u] = h_j.
+    chol : (P n_u, P n_u) ndarray
         Lower Cholesky factor of the regularised input covariance R + ridge, R = Phi Phi^T / M:
         the input weighting of the realization (:mod:`dynobs.ident.realize`).
     n_rows : int
@@ -65,6 +67,7 @@ class MarkovFit:
 
     @property
     def horizon(self) -> int:
+        """P n_u, the Markov parameters' columns."""
         return self.H.shape[1]
 
 
@@ -102,13 +105,33 @@ def lagged_gram(s: np.ndarray, P: int, n0: int) -> np.ndarray:
     return G + np.triu(G, 1).T
 
 
-def _regularised_cholesky(G: np.ndarray, ridge: float) -> np.ndarray:
+def lagged_inputs(u: np.ndarray, P: int, n0: int) -> np.ndarray:
+    """Phi (P n_u, N - n0) of several inputs u (n_u, N), lag-major: Phi[(j-1) n_u + i, m] = u_i[n0 + m - j]."""
+    n_u = u.shape[0]
+    if n_u == 1:
+        return lagged(u[0], P, n0)
+    blocks = np.stack([lagged(u[i], P, n0) for i in range(n_u)], axis=1)  # (P, n_u, M)
+    return blocks.reshape(P * n_u, -1)
+
+
+def inputs_gram(u: np.ndarray, P: int, n0: int) -> np.ndarray:
+    """Phi Phi^T of :func:`lagged_inputs` (the fast Toeplitz update of :func:`lagged_gram` for one input)."""
+    if u.shape[0] == 1:
+        return lagged_gram(u[0], P, n0)
+    Phi = lagged_inputs(u, P, n0)
+    return Phi @ Phi.T
+
+
+def _regularised_cholesky(G: np.ndarray, ridge: float, Kinv: np.ndarray | None = None) -> np.ndarray:
     P = G.shape[0]
-    return np.linalg.cholesky(G + ridge * (np.trace(G) / P) * np.eye(P))
+    return np.linalg.cholesky(G + ridge * (np.trace(G) / P) * (np.eye(P) if Kinv is None else Kinv))
 
 
-def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: float) -> tuple[int, np.ndarray]:
-    """Past horizon minimising the final prediction error of the nested FIR fits.
+
+
+def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: float,
+                criterion: str = "fpe") -> tuple[int, np.ndarray]:
+    """Past horizon minimising the final prediction error (or BIC) of the nested FIR fits.
 
     Parameters
     ----------
@@ -118,60 +141,76 @@ def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: flo
         Range searched; the fits use the rows n = P_max .. N-1 (M = N - P_max) for every P.
     ridge : float
         Relative Tikhonov regularisation of the input Gram matrix.
+    criterion : {"fpe", "bic"}
+        ``fpe``: Akaike's FPE(P) = RSS/M (M + P)/(M - P). ``bic``: Schwarz's criterion in the
+        same units, RSS/M exp(P log(M) / M): a penalty of log M instead of ~2 per lag. Under
+        sensor noise the pooled RSS keeps falling slowly past the convective delay (the
+        Wiener filter of a noisy sensor is long), and FPE's minimum on that nearly flat tail
+        lands far past the delay (P = 552-666 against 460 on the paper's flow at
+        G/var(s) = 0.01); BIC stops at the delay.
 
     Returns
     -------
     P : int
     fpe : (P_max,) ndarray
-        FPE(P) for P = 1..P_max (inf below P_min), relative to the variance of y.
+        The criterion for P = 1..P_max (inf below P_min), relative to the variance of y.
 
     Notes
     -----
     With the Cholesky factor L of the Gram matrix and z = L^-1 Phi Y^T, the residual of the
     fit on the first P lags is ||Y||^2 - sum_{i<P} ||z_i||^2: all P at the cost of one fit.
     """
-    s = u[0]
-    N = s.size
+    u = np.atleast_2d(u)
+    n_u, N = u.shape
     if not 1 <= P_min <= P_max < N:
         raise ValueError(f"fpe_horizon needs 1 <= P_min={P_min} <= P_max={P_max} < N={N}")
     Yr = y[:, P_max:]
     M = Yr.shape[1]
-    L = _regularised_cholesky(lagged_gram(s, P_max, P_max), ridge)
-    z = sla.solve_triangular(L, lagged(s, P_max, P_max) @ Yr.T, lower=True, check_finite=False)
+    L = _regularised_cholesky(inputs_gram(u, P_max, P_max), ridge)
+    z = sla.solve_triangular(L, lagged_inputs(u, P_max, P_max) @ Yr.T, lower=True, check_finite=False)
     total = float(np.sum(Yr**2))
-    rss = np.maximum(total - np.cumsum(np.sum(z**2, axis=1)), 0.0)
-    P = np.arange(1, P_max + 1)
-    fpe = rss / M * (M + P) / np.maximum(M - P, 1) / max(total / M, np.finfo(float).tiny)
+    rss = np.maximum(total - np.cumsum(np.sum(z**2, axis=1)), 0.0)[n_u - 1 :: n_u]  # whole lags
+    P = np.arange(1, P_max + 1) * n_u  # parameters per output
+    if criterion == "fpe":
+        fpe = rss / M * (M + P) / np.maximum(M - P, 1) / max(total / M, np.finfo(float).tiny)
+    elif criterion == "hq":
+        fpe = rss / M * np.exp(2.0 * P * np.log(np.log(M)) / M) / max(total / M, np.finfo(float).tiny)
+    elif criterion == "bic":
+        fpe = rss / M * np.exp(P * np.log(M) / M) / max(total / M, np.finfo(float).tiny)
+    else:
+        raise ValueError(f"ident.horizon_criterion={criterion!r} is not one of {list(HORIZON_CRITERIA)}")
     fpe[: P_min - 1] = np.inf
     return int(np.argmin(fpe)) + 1, fpe
 
 
-def markov_parameters(u: np.ndarray, y: np.ndarray, P: int, ridge: float) -> MarkovFit:
+def markov_parameters(u: np.ndarray, y: np.ndarray, P: int, ridge: float,
+                      Kinv: np.ndarray | None = None) -> MarkovFit:
     """Least-squares FIR h_1..h_P of y on the past of the scalar input u (rows n = P..N-1).
 
     Parameters
     ----------
-    u : (1, N) ndarray
+    u : (n_u, N) ndarray
+        The inputs (the sensor s; several sensors; (s, u) for the control model (6.1)).
     y : (n_y, N) ndarray
     P : int
-        Number of Markov parameters (the past horizon).
+        Number of Markov parameters (the past horizon), each (n_y, n_u).
     ridge : float
         Relative Tikhonov regularisation: ridge * mean(diag(G)) is added to the Gram matrix G
         (equivalently, white noise of variance ridge * var(s) on the regressors).
+    Kinv : (P, P) ndarray, optional
+        The inverse prior covariance of the taps (:mod:`dynobs.ident.regularization`): then
+        ridge * mean(diag(G)) * Kinv is added instead.
 
     Returns
     -------
     MarkovFit
     """
     u = np.atleast_2d(u)
-    if u.shape[0] != 1:
-        raise ValueError(f"ident.method=markov takes one input (the sensor s), got {u.shape[0]}")
-    s = u[0]
-    N = s.size
+    N = u.shape[1]
     M = N - P
     if not 1 <= P < N:
         raise ValueError(f"ident.past_horizon={P} must lie in [1, n_snap={N})")
-    L = _regularised_cholesky(lagged_gram(s, P, P), ridge)
-    rhs = lagged(s, P, P) @ y[:, P:].T  # (P, n_y)
+    L = _regularised_cholesky(inputs_gram(u, P, P), ridge, Kinv)
+    rhs = lagged_inputs(u, P, P) @ y[:, P:].T  # (P n_u, n_y)
     H = sla.cho_solve((L, True), rhs, check_finite=False).T
     return MarkovFit(H, L / np.sqrt(M), M)

@@ -21,15 +21,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .config import IdentConfig
 from .flow import stabilize_flow
-from .markov import fpe_horizon, markov_parameters
+from .markov import fpe_horizon, lagged, lagged_gram, markov_parameters
 from .model import StateSpace, spectral_radius
 from .realize import condition_output, stable_realization
-from .subspace import estimate_delay, identify_subspace, max_past_horizon
+from .regularization import choose_prior
+from .horizons import plan_horizons
+from .subspace import estimate_delay, identify_subspace
 
 
 def identify_markov(
@@ -42,59 +45,75 @@ def identify_markov(
     ridge: float = 1e-6,
     C_w: np.ndarray | None = None,
     max_rho_w: float | None = None,
+    regularization: str = "ridge",
+    horizon_criterion: str = "fpe",
 ) -> StateSpace:
-    """A stable model x(n+1) = A x + B s, Y = C x of the causal Wiener filter from s to Y.
+    """A stable model x(n+1) = A x + B u, Y = C x of the causal Wiener filter from the inputs to Y.
 
     Parameters
     ----------
-    u : (1, N) ndarray
-        The sensor s on the learning section.
+    u : (n_u, N) ndarray
+        The inputs on the learning section: the sensor s, several sensors, or (s, u) for the
+        control model (6.1).
     y : (n_y, N) ndarray
         The POD coefficients Y.
     order : int
         Model order n (= n_y for the observer in POD coordinates).
     past_horizon : int, optional
-        P, the number of Markov parameters; None chooses it by the final prediction error
-        over [min(2 order, max_past_horizon), max_past_horizon] (an order-n system is fixed by
-        its first 2n Markov parameters, Ho & Kalman 1966).
+        P, the number of Markov parameters; None chooses it by ``horizon_criterion`` over the
+        range of :func:`~dynobs.ident.horizons.plan_horizons` ([min(ceil(2 n / n_u), P_max),
+        P_max]: an order-n system is fixed by its first 2n Markov parameters, Ho & Kalman 1966).
     max_past_horizon : int, optional
-        Default N // 3.
+        Default n_snap // (n_u + 2) (N // 3 for one input).
     ridge : float
-        Relative Tikhonov regularisation of the least-squares fit.
-    C_w : (1, n_y) ndarray, optional
+        Relative Tikhonov regularisation of the least-squares fit (``regularization="ridge"``).
+    C_w : (n_u, n_y) ndarray, optional
         C~ of Eq. (4.6); if given, C is corrected so that rho(A + B C~ C) <= max_rho_w.
     max_rho_w : float, optional
         Default exp(-1/N).
+    regularization : str
+        The prior on the Markov parameters (:mod:`dynobs.ident.regularization`); one input only
+        for the kernels.
+    horizon_criterion : {"fpe", "hq", "bic"}
+        How P is chosen (:func:`~dynobs.ident.markov.fpe_horizon`).
 
     Returns
     -------
     StateSpace
-        D = 0, x0 = 0; ``rho_raw`` = rho(A) (no pole is moved); ``horizon_criterion`` ``"fpe"``
+        D = 0, x0 = 0; ``rho_raw`` = rho(A) (no pole is moved); ``horizon_criterion`` as chosen
         or ``"given"``; ``info`` holds the A~_w correction (``rho_A_w_uncorrected``,
-        ``n_flow_poles_mirrored``, ``max_rho_w``), ``n_output_sv_floored`` and the FPE at the chosen P.
+        ``n_flow_poles_mirrored``, ``max_rho_w``), ``n_output_sv_floored`` and the criterion at P.
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
     y = np.atleast_2d(np.asarray(y, dtype=float))
-    N = u.shape[1]
+    n_u, N = u.shape
     if y.shape[1] != N:
         raise ValueError(f"u has {N} samples but y has {y.shape[1]}")
+    hz = plan_horizons(N, order, n_u, _Horizon("markov", past_horizon, max_past_horizon), y.shape[0])
     info: dict = {}
-    if past_horizon is None:
-        P_max = max_past_horizon or N // 3
-        if P_max < order:
-            raise ValueError(
-                f"ident.n_snap={N} is too short for order {order}: the past horizon is searched up to "
-                f"n_snap/3 = {P_max} < order; raise ident.n_snap or lower pod.k"
-            )
-        P, fpe = fpe_horizon(u, y, min(2 * order, P_max), P_max, ridge)
-        info["fpe_relative"] = float(fpe[P - 1])
-        criterion = "fpe"
+    Kinv = None
+    if regularization != "ridge":
+        if n_u != 1:
+            raise ValueError(f"ident.regularization={regularization!r} takes one input, received {n_u}; "
+                             "use ident.regularization=ridge with several inputs")
+        P_max = hz.past_max
+        s = u[0]
+        Yr = y[:, P_max:]
+        G = lagged_gram(s, P_max, P_max)
+        B = lagged(s, P_max, P_max) @ Yr.T
+        prior = choose_prior(G, B, np.sum(Yr**2, axis=1), Yr.shape[1], regularization,
+                             P_min=hz.past_min, ridge=ridge)
+        P, ridge, Kinv = prior.P, prior.gamma, prior.Kinv
+        criterion = "given" if past_horizon else regularization
+        info.update(ridge_chosen=float(ridge), **{f"prior_{k}": float(v) for k, v in prior.hyper.items()})
+    elif hz.past is None:
+        P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_max, ridge, horizon_criterion)
+        info[f"{horizon_criterion}_relative"] = float(fpe[P - 1])
+        criterion = horizon_criterion
     else:
-        P, criterion = int(past_horizon), "given"
-    if P < order:
-        raise ValueError(f"ident.past_horizon={P} must be >= the model order {order}")
-    fit = markov_parameters(u, y, P, ridge)  # step 1
-    real = stable_realization(fit.H, order, fit.chol)  # step 2
+        P, criterion = hz.past, "given"
+    fit = markov_parameters(u, y, P, ridge, Kinv)  # step 1
+    real = stable_realization(fit.H, order, fit.chol, n_u)  # step 2
     A, B = real.A, real.B
     scale = np.maximum(y.std(axis=1), np.finfo(float).tiny)
     C, n_floored = condition_output(real.C, scale) if real.C.shape[0] == order else (real.C, 0)
@@ -106,20 +125,34 @@ def identify_markov(
         info.update(rho_A_w_uncorrected=fc.rho_before, n_flow_poles_mirrored=fc.n_mirrored, max_rho_w=radius)
     n_y = y.shape[0]
     rho = spectral_radius(A)
-    return StateSpace(A, B, C, np.zeros((n_y, 1)), np.zeros(order), real.hankel_singular_values,
+    return StateSpace(A, B, C, np.zeros((n_y, n_u)), np.zeros(order), real.hankel_singular_values,
                       P, P, rho, 0, criterion, info)
+
+
+@dataclass(frozen=True)
+class _Horizon:
+    """The ``ident.*`` keys :func:`plan_horizons` reads, for direct calls of :func:`identify_markov`."""
+
+    method: str
+    past_horizon: int | None
+    max_past_horizon: int | None
+    future_horizon: int = 0
+    instruments: str = "past_inputs"
 
 
 def _markov(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: np.ndarray | None) -> StateSpace:
     return identify_markov(u, y, order, past_horizon=cfg.past_horizon, max_past_horizon=cfg.max_past_horizon,
-                           ridge=cfg.ridge, C_w=C_w, max_rho_w=cfg.max_rho_w)
+                           ridge=cfg.ridge, C_w=C_w, max_rho_w=cfg.max_rho_w,
+                           regularization=cfg.regularization, horizon_criterion=cfg.horizon_criterion)
 
 
 def _subspace(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: np.ndarray | None) -> StateSpace:
-    p, criterion = cfg.past_horizon, "given"
-    if p is None:  # the estimated delay, within what the learning section can support
-        p_max = max_past_horizon(u.shape[1], cfg.future_horizon, u.shape[0], y.shape[0])
-        p, criterion = max(order, estimate_delay(u, y, max_lag=max(order, p_max))), "delay"
+    u = np.atleast_2d(u)
+    hz = plan_horizons(u.shape[1], order, u.shape[0], cfg, y.shape[0])
+    p, criterion = hz.past, "given"
+    if p is None:  # the estimated delay (from the first input), within what the learning section can support
+        p = max(hz.past_min, estimate_delay(u, y, max_lag=max(order, hz.past_max)))
+        criterion = "delay"
     m = identify_subspace(u, y, order, past_horizon=p, future_horizon=cfg.future_horizon,
                           instruments=cfg.instruments, stabilize=cfg.stabilize, estimate_x0=cfg.estimate_x0,
                           instrument_energy=cfg.instrument_energy)
@@ -133,9 +166,13 @@ METHODS: dict[str, Callable[..., StateSpace]] = {"markov": _markov, "subspace": 
 
 def identify(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig,
              C_w: np.ndarray | None = None) -> StateSpace:
-    """Identify the observer's model from s (``u``) to Y (``y``) with ``cfg.method``.
+    """Identify the model from the inputs ``u`` (n_u, N) to Y (``y``, (n_y, N)) with ``cfg.method``.
 
-    ``C_w`` is C~ of Eq. (4.6), used by ``markov`` to keep the flow model A~_w stable.
+    The inputs are the sensor s (n_u = 1), several sensors, or (s, u) for the control model
+    (6.1); every method takes any n_u, and the horizons follow
+    :func:`~dynobs.ident.horizons.plan_horizons` (a ValueError names the ``ident.*`` key if the
+    section cannot hold them). ``C_w`` is C~ of Eq. (4.6) (n_u, n_y), used by ``markov`` to
+    keep the flow model A~_w stable.
     """
     try:
         fn = METHODS[cfg.method]

@@ -52,7 +52,7 @@ class Realization:
 
     Attributes
     ----------
-    A : (n, n), B : (n, 1), C : (n_y, n)
+    A : (n, n), B : (n, n_u), C : (n_y, n)
     hankel_singular_values : (n,) ndarray
         Leading singular values of the weighted Hankel matrix, descending.
     """
@@ -63,43 +63,56 @@ class Realization:
     hankel_singular_values: np.ndarray
 
 
-def hankel_gram(H: np.ndarray) -> np.ndarray:
-    """Q (P+1, P+1) with Q[a, b] = sum_{i>=0} <h_{a+i+1}, h_{b+i+1}> (zero beyond P); H (n_y, P).
+def hankel_gram(H: np.ndarray, n_u: int = 1) -> np.ndarray:
+    """Q ((P+1) n_u, (P+1) n_u), block [a, b] = sum_{i>=0} h_{a+i+1}^T h_{b+i+1} (zero beyond P);
+    H (n_y, P n_u) with h_j = H[:, (j-1) n_u : j n_u].
 
-    Q[a, b] = (H^T H)[a, b] + Q[a+1, b+1]: one row per step, from the last.
+    Q[a, b] = (H^T H)[a, b] + Q[a+1, b+1] (blocks): one block row per step, from the last.
     """
-    P = H.shape[1]
+    if n_u == 1:
+        P = H.shape[1]
+        G = H.T @ H
+        Q = np.zeros((P + 1, P + 1))
+        for a in range(P - 1, -1, -1):
+            Q[a, a:P] = G[a, a:] + Q[a + 1, a + 1 : P + 1]
+        iu = np.triu_indices(P + 1, 1)
+        Q[iu[1], iu[0]] = Q[iu]
+        return Q
+    m = n_u
+    P = H.shape[1] // m
     G = H.T @ H
-    Q = np.zeros((P + 1, P + 1))
+    Q = np.zeros(((P + 1) * m, (P + 1) * m))
     for a in range(P - 1, -1, -1):
-        Q[a, a:P] = G[a, a:] + Q[a + 1, a + 1 : P + 1]
-    iu = np.triu_indices(P + 1, 1)
-    Q[iu[1], iu[0]] = Q[iu]
+        r = slice(a * m, (a + 1) * m)
+        Q[r, a * m : P * m] = G[r, a * m :] + Q[(a + 1) * m : (a + 2) * m, (a + 1) * m : (P + 1) * m]
+        Q[a * m : P * m, r] = Q[r, a * m : P * m].T
     return Q
 
 
-def stable_realization(H: np.ndarray, n: int, W: np.ndarray | None = None) -> Realization:
+def stable_realization(H: np.ndarray, n: int, W: np.ndarray | None = None, n_u: int = 1) -> Realization:
     """Order-n realization of the FIR H = [h_1 .. h_P] (n_y, P) with rho(A) < 1 (module docstring).
 
     Parameters
     ----------
-    H : (n_y, P) ndarray
-        Markov parameters of a single-input system.
+    H : (n_y, P n_u) ndarray
+        Markov parameters, h_j = H[:, (j-1) n_u : j n_u].
     n : int
-        Order, 1 <= n <= P.
-    W : (P, P) ndarray, optional
+        Order, 1 <= n <= P n_u.
+    W : (P n_u, P n_u) ndarray, optional
         Square root of the input covariance (any W with W W^T = R); identity if None.
+    n_u : int
+        Inputs (the block shift moves by n_u columns; the stability argument is unchanged).
 
     Returns
     -------
     Realization
     """
-    n_y, P = H.shape
+    n_y, P = H.shape  # P: columns, P n_u
     if not 1 <= n <= P:
-        raise ValueError(f"ident.order={n} must lie in [1, past_horizon={P}]; raise ident.past_horizon")
+        raise ValueError(f"ident.order={n} must lie in [1, past_horizon * n_inputs={P}]; raise ident.past_horizon")
     W = np.eye(P) if W is None else W
-    Q = hankel_gram(H)
-    Q0, Qs = Q[:P, :P], Q[:P, 1:]  # H_full^T H_full and H_full^T S H_full
+    Q = hankel_gram(H, n_u)
+    Q0, Qs = Q[:P, :P], Q[:P, n_u:]  # H_full^T H_full and H_full^T S H_full
     Mw = W.T @ Q0 @ W  # (H_full W)^T (H_full W)
     lam, V = sla.eigh(Mw, subset_by_index=[P - n, P - 1], check_finite=False)
     lam, V = lam[::-1], V[:, ::-1]
@@ -110,7 +123,7 @@ def stable_realization(H: np.ndarray, n: int, W: np.ndarray | None = None) -> Re
     OtO = T.T @ Q0 @ T
     A = np.linalg.solve(OtO, T.T @ Qs @ T)  # (O^T O)^-1 O^T S O: rho < 1 for any full-rank T
     C = H @ T  # first block row of O
-    B = np.linalg.solve(OtO, T.T @ Q0[:, :1])  # first column of O^+ H_full
+    B = np.linalg.solve(OtO, T.T @ Q0[:, :n_u])  # first block column of O^+ H_full
     return Realization(A, B, C, sv)
 
 

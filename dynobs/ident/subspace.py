@@ -47,10 +47,13 @@ import scipy.linalg as sla
 from .model import StateSpace
 from .refit import fit_input_matrices
 
+__all__ = ["INSTRUMENTS", "STABILIZE", "block_hankel", "max_past_horizon", "estimate_delay", "identify_subspace",
+           "stabilize_poles"]
+
 log = logging.getLogger(__name__)
 
-INSTRUMENTS = ("past_inputs", "past_inputs_outputs")
-STABILIZE = ("none", "reflect", "clip")
+from .config import INSTRUMENTS, STABILIZE
+from .horizons import subspace_max_past
 
 
 def block_hankel(x: np.ndarray, start: int, rows: int, cols: int) -> np.ndarray:
@@ -68,11 +71,10 @@ def max_past_horizon(n_samples: int, future_horizon: int, n_u: int, n_y: int, ma
     ``margin`` times more columns than [U_f; U_p] has rows: N - p - f + 1 >= margin (p + f) n_u,
     and at most N/3 (``n_y`` is accepted for symmetry; the outputs do not constrain p).
 
-    The default past horizon is the estimated delay capped by this and by N/3.
+    The default past horizon is the estimated delay capped by this and by N/3
+    (:func:`dynobs.ident.horizons.subspace_max_past`, where the rule lives).
     """
-    f = future_horizon
-    p = int((n_samples - f + 1 - margin * f * n_u) / (1 + margin * n_u))
-    return max(0, min(p, n_samples // 3))
+    return subspace_max_past(n_samples, future_horizon, n_u, margin)
 
 
 def estimate_delay(u: np.ndarray, y: np.ndarray, max_lag: int, tol: float = 0.05) -> int:
