@@ -291,10 +291,12 @@ def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cac
     a, b = plan.window
     n0 = plan.val_i0
     E = val.energy(pr.Y_test)
-    E_o = val.energy(wp.estimate(test.s[n0:]))
+    Y_o = wp.estimate(test.s[n0:])
+    E_o = val.energy(Y_o)
     E_full = val.energy(wp.estimate(test.s))
     return {
         "fit_energy_oracle": val.fit_percent(E[a:b], E_o[a - n0 : b - n0]),
+        "fit_mse_oracle": val.fit_mse(pr.Y_test[:, a:b], Y_o[:, a - n0 : b - n0]),  # the FIT the oracle bounds
         "fit_energy_oracle_full": val.fit_percent(E[a:b], E_full[a:b]),
         "oracle_innovation_variance": wp.innovation_variance / wp.sensor_variance,
         "sensor_variance": resp.sensor_variance,
@@ -325,6 +327,7 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
         v = val.validate_observer(observer, test.t, test.s, pr.Y_test, test.sensors["cp"], C_p,
                                   plan.val_i0, plan.window, cfg.validation.transient_window)
         m = dict(v.metrics)
+        m["fit_mse"] = val.fit_mse(pr.Y_test[:, plan.window[0]:plan.window[1]], v.Y_est[:, plan.window[0]:plan.window[1]])
         finite = bool(np.all(np.isfinite(v.Y_est[:, plan.val_i0:])))
         # a diverged observer: non-finite estimate or an unstable A~_s (it would diverge on a longer record)
         m["status"] = "ok" if finite and rho_s < 1.0 else "diverged"

@@ -50,9 +50,7 @@ def check_control(cfg: RunConfig, plan: Plan) -> int:
     if c.method != "lqr":
         raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
                          "or control=lqr_cp")
-    if cfg.ident.method != "subspace":
-        raise ValueError(f"task=control identifies (6.1) from two inputs (s, u); ident.method={cfg.ident.method!r} "
-                         "takes one; use ident=subspace (experiment=control sets it)")
+    ident_mod.plan_horizons(plan.n_snap, plan.order, 2, cfg.ident)  # (6.1) from two inputs (s, u): the horizon rules
     solver = get_solver(cfg.solver.name)
     if not hasattr(solver, "actuator_response"):
         raise ValueError(f"solver.name={cfg.solver.name!r} has no actuator; task=control needs one")

@@ -60,6 +60,22 @@ def fit_percent(true: np.ndarray, est: np.ndarray) -> float:
     return float(100.0 * (1.0 - np.linalg.norm(true - est) / np.linalg.norm(true - true.mean())))
 
 
+def fit_mse(Y_true: np.ndarray, Y_est: np.ndarray) -> float:
+    """Mean-square FIT (%) of the coefficients, 100 (1 - sum ||Y - Y_e||^2 / sum ||Y||^2) over the columns given.
+
+    The causal Wiener predictor (:mod:`dynobs.oracle`) minimises the mean-square error of Y, so
+    on this FIT (unlike FIT_E of Eq. 4.9, a FIT of the energy E = ||Y||^2) it bounds every
+    causal estimate from the same sensors, up to the sampling of the window.
+
+    Parameters
+    ----------
+    Y_true, Y_est : (k, n) ndarray
+    """
+    Y_true = np.asarray(Y_true, float)
+    Y_est = np.asarray(Y_est, float)
+    return float(100.0 * (1.0 - np.sum((Y_true - Y_est) ** 2) / np.sum(Y_true**2)))
+
+
 def transient_length(
     t: np.ndarray, E: np.ndarray, E_est: np.ndarray, t_start: float, window: float
 ) -> float:

@@ -394,10 +394,24 @@ def test_plan_horizons_is_the_one_rule():
 
 
 def test_short_record_warning_names_the_numbers():
-    hz = ident.plan_horizons(750, 90, 1, IdentConfig(n_snap=750))
-    msg = ident.check_record(750, 460, hz)
-    assert "ident.n_snap=750" in msg and "at most 250" in msg and "460 samples" in msg and ">= 1380" in msg
-    assert ident.check_record(2000, 460, ident.plan_horizons(2000, 90, 1, IdentConfig())) is None
+    """A response 120 lags long in a record of 300: the default bound (100) is passed, with a
+    warning that names the record, the horizon and the record that would hold it."""
+    rng = np.random.default_rng(9)
+    N, D = 300, 120
+    s = rng.standard_normal(N)
+    h = np.r_[0.0, np.cos(0.1 * np.arange(1, D + 1))]
+    y = np.array([[1.0], [0.3]]) * np.convolve(s, h)[None, :N]
+    hz = ident.plan_horizons(N, 2, 1, IdentConfig(n_snap=N))
+    assert (hz.past_max, hz.past_longest) == (100, 149)
+    with pytest.warns(RuntimeWarning, match=r"ident.n_snap=300: the past horizon the data ask for \(12\d samples\)"
+                                            r".*ident.n_snap >= 3\d\d would hold it"):
+        m = identify_markov(s[None], y, 2)
+    assert D <= m.past_horizon < 149
+    msg = ident.short_record_warning(N, 149, hz)
+    assert "ident.n_snap=300 is too short" in msg and "at least that" in msg and ">= 447" in msg
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        identify_markov(s[None], y, 2, max_past_horizon=140)  # a bound given by the user is kept, silently
 
 
 @pytest.mark.parametrize("criterion", ["fpe", "hq", "bic"])

@@ -89,7 +89,20 @@ def test_identified_observer_matches_the_kalman_filter(compose_cfg, gl_cache, se
     assert m["fit_energy_oracle"] == pytest.approx(fit_kalman, abs=0.02)
     assert m["fit_energy"] >= fit_kalman - 1.5
     assert m["status"] == "ok" and m["rho_A_identified"] < 1.0 and m["rho_A_w"] < 1.0
-    assert m["horizon_criterion"] == "fpe" and m["n_poles_stabilized"] == 0
+    assert m["horizon_criterion"] == cfg.ident.horizon_criterion and m["n_poles_stabilized"] == 0
+
+
+@pytest.mark.parametrize("sensor_noise", [0.205, 2.05, 6.15])
+def test_the_oracle_bounds_the_mean_square_fit(compose_cfg, gl_cache, sensor_noise):
+    """The Wiener predictor minimises the mean-square error of Y: on FIT_mse no observer from the
+    same sensor beats it (on FIT_E, the FIT of the energy, it may: the oracle is a reference there)."""
+    cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}",
+                                           f"solver.sensor_noise={sensor_noise}", "progress=false"]))
+    m = P.run_observer_task(cfg, make_plan(cfg)).metrics
+    print(f"G/var(s) = {sensor_noise}: FIT_mse observer {m['fit_mse']:.3f}, oracle {m['fit_mse_oracle']:.3f}; "
+          f"FIT_E {m['fit_energy']:.2f}, {m['fit_energy_oracle']:.2f}")
+    assert m["fit_mse"] <= m["fit_mse_oracle"] + 0.02
+    assert m["fit_mse_oracle"] < 100.0
 
 
 def test_sensor_noise_is_added_after_simulation(compose_cfg, gl_cache):

@@ -22,7 +22,7 @@ References
 """
 
 from .config import IdentConfig
-from .horizons import Horizons, check_record, plan_horizons
+from .horizons import Horizons, plan_horizons, short_record_warning
 from .flow import FlowCorrection, stabilize_flow
 from .markov import MarkovFit, fpe_horizon, inputs_gram, lagged, lagged_gram, lagged_inputs, markov_parameters
 from .methods import METHODS, identify, identify_markov
@@ -38,6 +38,6 @@ __all__ = [
     "spectral_radius", "MarkovFit", "markov_parameters", "fpe_horizon", "lagged", "lagged_gram",
     "Realization", "stable_realization", "hankel_gram", "FlowCorrection", "stabilize_flow",
     "fit_input_matrices", "block_hankel", "estimate_delay", "max_past_horizon", "stabilize_poles",
-    "INSTRUMENTS", "STABILIZE", "Horizons", "plan_horizons", "check_record", "inputs_gram", "lagged_inputs",
+    "INSTRUMENTS", "STABILIZE", "Horizons", "plan_horizons", "short_record_warning", "inputs_gram", "lagged_inputs",
     "Prior", "choose_prior",
 ]

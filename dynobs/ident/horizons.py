@@ -39,6 +39,9 @@ class Horizons:
         [past_min, past_max].
     past_min, past_max : int
         The range a data-driven choice is confined to (both = ``past`` when given).
+    past_longest : int
+        ``markov``: the longest P the record holds (n_snap // (n_u + 1) - 1); searched when the
+        criterion's choice reaches the default ``past_max`` (a short record), with a warning.
     future : int
         f of the subspace method (0 for ``markov``).
     n_inputs : int
@@ -50,6 +53,7 @@ class Horizons:
     past_max: int
     future: int
     n_inputs: int
+    past_longest: int = 0
 
 
 def subspace_max_past(n_snap: int, future: int, n_inputs: int, margin: float = 1.1) -> int:
@@ -113,7 +117,7 @@ def plan_horizons(n_snap: int, order: int, n_inputs: int, cfg: Any, n_outputs: i
                 f"searched up to {P_max} (ident.max_past_horizon, default n_snap/(n_inputs + 2)) < "
                 f"ceil(order / n_inputs) = {p_floor}; raise ident.n_snap to at least {p_floor * (n_u + 2)} "
                 "or lower pod.k")
-        return Horizons("markov", None, min(-(-2 * n // n_u), P_max), P_max, 0, n_u)
+        return Horizons("markov", None, min(-(-2 * n // n_u), P_max), P_max, 0, n_u, max(P_max, upper - 1))
     f = int(cfg.future_horizon)
     if f < 2 or (f - 1) * n_y < n:
         raise ValueError(
@@ -142,12 +146,19 @@ def needed_record(delay: int, n_inputs: int = 1) -> int:
     return int(delay) * (int(n_inputs) + 2)
 
 
-def check_record(n_snap: int, delay: int, horizons: Horizons) -> str | None:
-    """A warning text if the longest past horizon the record allows is below ``delay`` (the samples a
-    perturbation takes from the sensor to the end of the snapshot window), else None."""
-    if horizons.past_max >= delay:
-        return None
-    return (f"ident.n_snap={n_snap} allows a past horizon of at most {horizons.past_max} samples, below the "
-            f"{delay} samples a perturbation takes from the sensor to the end of the snapshot window: the "
-            f"observer cannot see what reaches the window's end; ident.n_snap >= {needed_record(delay, horizons.n_inputs)} "
-            "would hold it")
+def short_record_warning(n_snap: int, P: int, horizons: Horizons) -> str | None:
+    """The warning of a record too short for the horizon the data ask for, or None.
+
+    Called when the criterion's choice reached the default bound ``past_max`` and was searched
+    again up to ``past_longest``: ``P`` is the new choice. The delay from the sensor to the end
+    of the snapshot window is at least ``P`` samples if the choice reaches ``past_longest`` again.
+    """
+    if P < horizons.past_longest:
+        return (f"ident.n_snap={n_snap}: the past horizon the data ask for ({P} samples) exceeds the default "
+                f"search bound n_snap/(n_inputs + 2) = {horizons.past_max}; it was searched up to "
+                f"{horizons.past_longest} (fewer rows per lag, more variance); ident.n_snap >= "
+                f"{needed_record(P, horizons.n_inputs)} would hold it with the default bound")
+    return (f"ident.n_snap={n_snap} is too short: the past horizon the data ask for reaches the longest the "
+            f"record holds ({horizons.past_longest} samples), so the delay from the sensor to the end of the "
+            f"snapshot window is at least that and the observer cannot see what reaches the window's end; "
+            f"ident.n_snap >= {needed_record(P, horizons.n_inputs)} would hold it")

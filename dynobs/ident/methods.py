@@ -20,6 +20,7 @@ References
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,7 +32,7 @@ from .markov import fpe_horizon, lagged, lagged_gram, markov_parameters
 from .model import StateSpace, spectral_radius
 from .realize import condition_output, stable_realization
 from .regularization import choose_prior
-from .horizons import plan_horizons
+from .horizons import plan_horizons, short_record_warning
 from .subspace import estimate_delay, identify_subspace
 
 
@@ -108,6 +109,12 @@ def identify_markov(
         info.update(ridge_chosen=float(ridge), **{f"prior_{k}": float(v) for k, v in prior.hyper.items()})
     elif hz.past is None:
         P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_max, ridge, horizon_criterion)
+        if P == hz.past_max and max_past_horizon is None and hz.past_longest > hz.past_max:
+            # the criterion still improves at the default bound: search up to what the record holds
+            P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_longest, ridge, horizon_criterion)
+            msg = short_record_warning(N, P, hz)
+            if msg:
+                warnings.warn(msg, RuntimeWarning, stacklevel=2)
         info[f"{horizon_criterion}_relative"] = float(fpe[P - 1])
         criterion = horizon_criterion
     else:

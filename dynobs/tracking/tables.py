@@ -46,7 +46,7 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
                 "data.seed_test"),
 }
 SECTION_KEY = "ident.section"
-METRICS = ("fit_energy", "fit_energy_oracle", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
+METRICS = ("fit_energy", "fit_energy_oracle", "fit_mse", "fit_mse_oracle", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
 FINAL_STATUSES = ("ok", "failed", "killed", "diverged")
 
 
