@@ -44,9 +44,11 @@ the same noisy s from x_e = 0 (Eq. 3.3), projected on the POD modes: the best
 FIT_E any causal observer can reach.
 
 Methods: dynobs' default (``ident.method=markov``: Markov parameters of the causal
-Wiener filter with the past horizon by FPE, stable realization, A~_w kept stable; its
+Wiener filter with the past horizon by Hannan-Quinn, stable realization, A~_w kept stable; its
 time includes the horizon selection, C~ of Eq. (4.6) and the correction of A~_w),
-the same without the A~_w correction, dynobs' subspace method (PI-MOESP with the
+the same with the horizon by FPE (the former default) and by BIC, with the priors of
+``ident.regularization`` (ridge and horizon by marginal likelihood; TC kernel), and
+without the A~_w correction, dynobs' subspace method (PI-MOESP with the
 delay-based horizon and pole reflection: dynobs' default before; and without
 reflection), nfoursid and SIPPY.
 
@@ -339,8 +341,8 @@ def profile(data: str, result: str) -> None:
 
     P_max = N // 3
     C_w = timed("0 C~ by least squares (4.6)", lambda: c_least_squares(u[0], y))
-    P, _ = timed(f"1 FPE horizon over [{2 * n}, {P_max}] (nested fits)",
-                 lambda: mk.fpe_horizon(u, y, min(2 * n, P_max), P_max, cfg.ridge))
+    P, _ = timed(f"1 {cfg.horizon_criterion.upper()} horizon over [{2 * n}, {P_max}] (nested fits)",
+                 lambda: mk.fpe_horizon(u, y, min(2 * n, P_max), P_max, cfg.ridge, cfg.horizon_criterion))
     out["1 -> past horizon P"] = P
     fit = timed(f"2 Markov parameters, P = {P}", lambda: mk.markov_parameters(u, y, P, cfg.ridge))
     real = timed("3 stable realization", lambda: rz.stable_realization(fit.H, n, fit.chol))
@@ -419,7 +421,11 @@ def main() -> None:
     runs = []
     if "dynobs" not in skip:
         runs += [
-            ("dynobs", {}, "defaults: markov, P by FPE, stable A and A~_w"),
+            ("dynobs", {}, "defaults: markov, P by HQ, stable A and A~_w"),
+            ("dynobs", {"horizon_criterion": "fpe"}, "markov, P by FPE (before)"),
+            ("dynobs", {"horizon_criterion": "bic"}, "markov, P by BIC"),
+            ("dynobs", {"regularization": "ml"}, "markov, P and ridge by marginal likelihood"),
+            ("dynobs", {"regularization": "tc"}, "markov, TC kernel by marginal likelihood"),
             ("dynobs", {"flow": False}, "markov, A~_w left alone"),
             ("dynobs", {"method": "subspace", "stabilize": "reflect"}, "subspace PI-MOESP p=delay f=5, reflect (before)"),
             ("dynobs", {"method": "subspace"}, "subspace PI-MOESP p=delay f=5, no reflection"),

@@ -408,7 +408,7 @@ def test_short_record_warning_names_the_numbers():
         m = identify_markov(s[None], y, 2)
     assert D <= m.past_horizon < 149
     msg = ident.short_record_warning(N, 149, hz)
-    assert "ident.n_snap=300 is too short" in msg and "at least that" in msg and ">= 447" in msg
+    assert "ident.n_snap=300 is too short" in msg and "may be longer" in msg and ">= 447" in msg
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         identify_markov(s[None], y, 2, max_past_horizon=140)  # a bound given by the user is kept, silently

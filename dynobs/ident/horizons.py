@@ -159,6 +159,6 @@ def short_record_warning(n_snap: int, P: int, horizons: Horizons) -> str | None:
                 f"{horizons.past_longest} (fewer rows per lag, more variance); ident.n_snap >= "
                 f"{needed_record(P, horizons.n_inputs)} would hold it with the default bound")
     return (f"ident.n_snap={n_snap} is too short: the past horizon the data ask for reaches the longest the "
-            f"record holds ({horizons.past_longest} samples), so the delay from the sensor to the end of the "
-            f"snapshot window is at least that and the observer cannot see what reaches the window's end; "
+            f"record holds ({horizons.past_longest} samples): the delay from the sensor to the end of the "
+            f"snapshot window may be longer, and the observer then misses what reaches the window's end; "
             f"ident.n_snap >= {needed_record(P, horizons.n_inputs)} would hold it")
