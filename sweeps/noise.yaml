@@ -2,8 +2,9 @@
 # Robustness to sensor noise, the question §7 of the paper leaves open: validation FIT of the
 # energy against G / var(s) (solver.sensor_noise; G of Eq. 3.4a relative to the variance of the
 # noise-free sensor), 10 models per point from the learning sections t_init = t0 + i dt_section,
-# observer (fit_energy) and the causal Wiener predictor (fit_energy_oracle, dynobs.oracle) side by
-# side, mean ± std. The noise is added to s after simulation, so every point shares the cached
+# observer and the causal Wiener predictor (dynobs.oracle) side by side, mean ± std: fit_mse against
+# fit_mse_oracle (the mean-square FIT of Y, which the oracle bounds) and fit_energy against
+# fit_energy_oracle (FIT_E, Eq. 4.9, where the oracle is a reference). The noise is added to s after simulation, so every point shares the cached
 # datasets of the default run.
 # Run (~1 min with solver=ginzburg_landau; ~35 min on the paper grid with hydra.launcher.n_jobs=1):
 #   python -m dynobs.run -m +sweep=noise solver=ginzburg_landau
