@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
+import scipy.linalg as sla
 import scipy.signal as ssig
 
 
@@ -160,3 +161,92 @@ def wiener_predictor(h_s: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G: flo
     taps = f[:, : int(big[-1]) + 1].copy()
     taps[:, 0] = 0.0
     return WienerPredictor(taps, sigma2, float(Phi.mean()))
+
+
+@dataclass(frozen=True)
+class SensorsWienerPredictor:
+    """The causal Wiener predictor from several sensors, Y_o(n) = sum_{j>=1} taps[:, :, j] z(n-j).
+
+    Attributes
+    ----------
+    taps : (k, m, n_taps + 1) ndarray
+        taps[:, :, 0] = 0 (strictly causal).
+    error_variance : (k,) ndarray
+        E[(Y_i - Y_o,i)^2], the stationary mean-square error per output.
+    """
+
+    taps: np.ndarray
+    error_variance: np.ndarray
+
+    def estimate(self, z: np.ndarray) -> np.ndarray:
+        """Apply the predictor to the sensors ``z`` (m, n_time) started from rest; (k, n_time)."""
+        z = np.atleast_2d(np.asarray(z, float))
+        n = z.shape[1]
+        out = np.zeros((self.taps.shape[0], n))
+        for i in range(z.shape[0]):
+            out += ssig.oaconvolve(self.taps[:, i, :], z[i][None, :], axes=1)[:, :n]
+        return out
+
+
+def wiener_predictor_sensors(h_z: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G=0.0, n_taps: int,
+                             floor: float = 1e-10) -> SensorsWienerPredictor:
+    """Causal Wiener predictor of Y(n) from the past of m sensors z(n-1), z(n-2), ... (n_taps lags).
+
+    The multivariate counterpart of :func:`wiener_predictor`: instead of a matrix spectral
+    factorisation of the sensors' joint spectrum Phi_z (m x m), the Wiener-Hopf equations of the
+    causal predictor truncated at n_taps lags,
+
+        sum_{j=1}^{n_taps} F_j R_z(k - j) = R_Yz(k),   k = 1..n_taps,
+
+    with R_z(tau) = E[z(n+tau) z(n)^T] and R_Yz(k) = E[Y(n) z(n-k)^T] computed exactly from the
+    noise responses (FFT of Phi_z = W sum_w H_z,w H_z,w^* + diag(G), and of Phi_Yz), are solved as
+    one block-Toeplitz system. As n_taps grows this is the infinite-past Wiener predictor (the
+    Kalman predictor (3.3) of the sampled system from these sensors); the truncation is exact
+    once the predictor has decayed, which the one-sensor :func:`wiener_predictor` tells.
+
+    Parameters
+    ----------
+    h_z : (m, n_w, K+1) ndarray
+        Responses of the sensors to each noise input, lag 0..K.
+    h_Y : (k, n_w, K+1) ndarray
+        Responses of the outputs.
+    W : float
+        Variance of each noise input.
+    G : float or (m,) array
+        Variance of the white noise of each sensor, absolute.
+    n_taps : int
+        Lags of the predictor.
+    floor : float
+        Added to each sensor's noise as ``floor * var(z_i)`` when that exceeds G_i.
+
+    Returns
+    -------
+    SensorsWienerPredictor
+    """
+    h_z = np.asarray(h_z, float)
+    h_Y = np.asarray(h_Y, float)
+    m, n_w, K1 = h_z.shape
+    if h_Y.ndim != 3 or h_Y.shape[1:] != (n_w, K1):
+        raise ValueError(f"h_Y has shape {h_Y.shape}, expected (k, {n_w}, {K1}) to match h_z")
+    G = np.broadcast_to(np.asarray(G, float), (m,))
+    if np.any(G < 0) or W <= 0 or n_taps < 1:
+        raise ValueError(f"sensor-noise variances G={G} must be >= 0, W={W} > 0 and n_taps={n_taps} >= 1")
+    n_fft = 1 << int(np.ceil(np.log2(2 * (K1 + n_taps))))
+    Hz = sfft.fft(h_z, n_fft, axis=-1)  # (m, n_w, f)
+    HY = sfft.fft(h_Y, n_fft, axis=-1)
+    Rz = W * sfft.ifft(np.einsum("awf,bwf->abf", Hz, np.conj(Hz)), axis=-1).real  # R_z(tau)[a, b] at index tau
+    var = np.diag(Rz[:, :, 0]).copy()
+    Rz[np.arange(m), np.arange(m), 0] += np.maximum(G, floor * var)
+    RYz = W * sfft.ifft(np.einsum("kwf,bwf->kbf", HY, np.conj(Hz)), axis=-1).real  # E[Y(n+tau) z(n)^T]
+    lag = np.arange(n_taps)
+    # block (j, l) of the Gram: E[z(n-j-1) z(n-l-1)^T] = R_z(l - j); the circular correlation holds
+    # the negative lags at the end of the grid (n_fft >= 2 (K+1 + n_taps): no wrap-around)
+    d = lag[None, :] - lag[:, None]
+    T = Rz[:, :, d % n_fft].transpose(2, 0, 3, 1).reshape(n_taps * m, n_taps * m)
+    rhs = RYz[:, :, lag + 1].transpose(0, 2, 1).reshape(RYz.shape[0], n_taps * m)  # R_Yz(k), k = 1..n_taps
+    F = sla.solve(T, rhs.T, assume_a="pos", check_finite=False).T  # (k, n_taps m)
+    taps = np.zeros((RYz.shape[0], m, n_taps + 1))
+    taps[:, :, 1:] = F.reshape(-1, n_taps, m).transpose(0, 2, 1)
+    var_Y = W * np.sum(h_Y**2, axis=(1, 2))
+    err = var_Y - np.einsum("kj,kj->k", F, rhs)
+    return SensorsWienerPredictor(taps, err)

@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 from dynobs import pipeline as P
 from dynobs.config import make_plan
 from dynobs.kalman import kalman_predictor, run_kalman_predictor
-from dynobs.oracle import wiener_predictor
+from dynobs.oracle import wiener_predictor, wiener_predictor_sensors
 from dynobs.pod import project
 from dynobs.solver import ginzburg_landau as gl
 from dynobs.validation import energy, fit_percent
@@ -165,3 +165,40 @@ def test_an_oracle_that_cannot_be_computed_does_not_fail_the_run(compose_cfg, gl
     m = P.run_observer_task(cfg, make_plan(cfg)).metrics
     assert m["status"] == "ok" and np.isfinite(m["fit_energy"])
     assert "fit_energy_oracle" not in m and "has not decayed" in m["oracle_error"]
+
+
+def test_sensors_wiener_predictor_is_the_scalar_one_for_one_sensor():
+    rng = np.random.default_rng(0)
+    h_s = np.r_[0.0, 0.8 ** np.arange(1, 40) * np.cos(0.5 * np.arange(1, 40))]
+    h_Y = rng.standard_normal((3, 1, 40)) * 0.9 ** np.arange(40)
+    wp1 = wiener_predictor(h_s, h_Y[:, 0], G=0.05)
+    wpm = wiener_predictor_sensors(h_s[None, None], h_Y, G=0.05, n_taps=200)
+    n = min(wp1.taps.shape[1], 150)
+    np.testing.assert_allclose(wpm.taps[:, 0, :n], wp1.taps[:, :n], atol=1e-8 * np.abs(wp1.taps).max())
+
+
+def test_sensors_wiener_predictor_is_the_kalman_predictor_from_two_sensors():
+    """x(n+1) = A x + B w, z = C_z x + g (two sensors, independent noise), Y = C_Y x: the Wiener
+    predictor from z is the steady-state Kalman predictor, F_j = C_Y (A - L C_z)^(j-1) L."""
+    import scipy.linalg as sla
+
+    rng = np.random.default_rng(1)
+    A = np.array([[0.9, 0.3, 0.0], [-0.3, 0.9, 0.0], [0.0, 0.2, 0.7]])
+    B = rng.standard_normal((3, 2))
+    C_z, C_Y = rng.standard_normal((2, 3)), rng.standard_normal((4, 3))
+    G = np.array([0.1, 0.3])
+    K = 300
+    Ak = [np.linalg.matrix_power(A, j) for j in range(K)]
+    h_x = np.stack([np.zeros((3, 2))] + [Ak[j - 1] @ B for j in range(1, K + 1)], axis=-1)  # x(n) = sum_j A^(j-1) B w(n-j)
+    h_z = np.einsum("ax,xwj->awj", C_z, h_x)
+    h_Y = np.einsum("kx,xwj->kwj", C_Y, h_x)
+    wp = wiener_predictor_sensors(h_z, h_Y, G=G, n_taps=150)
+    P = sla.solve_discrete_are(A.T, C_z.T, B @ B.T, np.diag(G))
+    L = A @ P @ C_z.T @ np.linalg.inv(C_z @ P @ C_z.T + np.diag(G))
+    F = np.stack([C_Y @ np.linalg.matrix_power(A - L @ C_z, j - 1) @ L for j in range(1, 60)], axis=-1)
+    np.testing.assert_allclose(wp.taps[:, :, 1:60], F, atol=1e-8 * np.abs(F).max())
+    np.testing.assert_allclose(wp.error_variance, np.diag(C_Y @ P @ C_Y.T), rtol=1e-8)
+    z = rng.standard_normal((2, 50))
+    Ye = wp.estimate(z)
+    assert Ye.shape == (4, 50)
+    np.testing.assert_allclose(Ye[:, 5], sum(wp.taps[:, :, j] @ z[:, 5 - j] for j in range(1, 6)), atol=1e-12)
