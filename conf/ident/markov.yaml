@@ -1,4 +1,5 @@
 # The default identification (dynobs.ident.methods.identify_markov): least-squares Markov parameters
-# of the causal Wiener filter from s to Y, past horizon by the final prediction error, a realization
-# with rho(A) < 1 by construction, and C corrected along C~ so that A~_w (4.8) is stable.
+# of the causal Wiener filter from the inputs to Y, past horizon by the Hannan-Quinn criterion
+# (ident.horizon_criterion; fpe over-fits under sensor noise), a realization with rho(A) < 1 by
+# construction, and C corrected along C~ so that A~_w (4.8) is stable. Any number of inputs.
 method: markov

@@ -24,7 +24,8 @@ class IdentConfig:
     """``ident.*``: the learning section and the identification method.
 
     ``method=markov`` (default, :mod:`dynobs.ident.markov`): least-squares Markov parameters
-    of the causal Wiener filter, stable realization, stable flow model. ``method=subspace``
+    of the causal Wiener filter (past horizon by ``horizon_criterion``, prior by
+    ``regularization``), stable realization, stable flow model. ``method=subspace``
     (:mod:`dynobs.ident.subspace`): MOESP/N4SID as in the paper, with ``instruments``,
     ``future_horizon``, ``instrument_energy``, ``stabilize`` and ``estimate_x0``.
     """
@@ -33,7 +34,7 @@ class IdentConfig:
     instruments: str = "past_inputs"  #: subspace: past_inputs (PI-MOESP) | past_inputs_outputs (PO-MOESP/N4SID)
     order: int | None = None  #: model order; None = pod.k (the paper's choice)
     past_horizon: int | None = None  #: P (markov) / p (subspace), in samples; None = chosen from the data
-    max_past_horizon: int | None = None  #: markov: largest P the criterion considers; None = n_snap // 3
+    max_past_horizon: int | None = None  #: markov: largest P the criterion considers; None = n_snap // (n_inputs + 2)
     future_horizon: int = 5  #: subspace: f, in samples; (f - 1) * n_outputs >= order
     ridge: float = 1e-6  #: markov: relative Tikhonov regularisation of the input Gram matrix
     horizon_criterion: str = "hq"  #: markov: how P is chosen when ident.past_horizon is null: fpe | hq | bic
