@@ -52,9 +52,7 @@ def check(cfg: RunConfig, plan: Plan) -> int:
     if c.method != "lqr":
         raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
                          "or control=lqr_cp")
-    if cfg.ident.method != "subspace":
-        raise ValueError(f"task=control identifies (6.1) from two inputs (s, u); ident.method={cfg.ident.method!r} "
-                         "takes one; use ident=subspace (experiment=control sets it)")
+    ident_mod.plan_horizons(plan.n_snap, plan.order, 2, cfg.ident)  # (6.1) from two inputs (s, u): the horizon rules
     source = require(cfg.solver.name, "actuator", "task=control")
     if c.window is not None:
         lo, hi = source.snapshot_x_range(cfg.solver)
@@ -99,15 +97,7 @@ def identify_control_model(cfg: RunConfig, plan: Plan, learn: Dataset,
     sec = plan.section
     inputs = np.vstack([learn.s[sec], learn.sensors["u"][sec]])
     y = Y_learn[:, sec]
-    opts = cfg.ident
-    p = opts.past_horizon
-    if p is None:  # the estimated delay (from s), within what the section supports with two inputs
-        p_max = ident_mod.max_past_horizon(plan.n_snap, opts.future_horizon, 2, y.shape[0])
-        p = max(-(-plan.order // 2), ident_mod.estimate_delay(inputs, y, max_lag=max(plan.order, p_max)))
-    model = ident_mod.identify_subspace(  # two inputs: the subspace method (ident.method=subspace)
-        inputs, y, plan.order, past_horizon=p, future_horizon=opts.future_horizon,
-        instruments=opts.instruments, stabilize=opts.stabilize, estimate_x0=opts.estimate_x0,
-        instrument_energy=opts.instrument_energy)
+    model = ident_mod.identify(inputs, y, plan.order, cfg.ident)  # two inputs, any ident.method
     return model, control_model(model, learn.s[sec], learn.sensors["cp"][sec], y)
 
 

@@ -51,17 +51,21 @@ def spec(always: Iterable[str], optional: Iterable[str] = (), patterns: Iterable
     return MetricSpec(frozenset(always), frozenset(optional), tuple(patterns))
 
 
-#: written by every identification (:func:`dynobs.ident.identify`), under ``model.info``
-IDENT_INFO = ("fpe_relative", "max_rho_w", "n_flow_poles_mirrored", "n_output_sv_floored", "rho_A_w_uncorrected")
+#: written by the identification (:func:`dynobs.ident.identify`), under ``model.info``, by method and criterion
+IDENT_INFO = ("fpe_relative", "hq_relative", "bic_relative", "max_rho_w", "n_flow_poles_mirrored",
+              "n_output_sv_floored", "rho_A_w_uncorrected", "ridge_chosen")
+#: the hyperparameters of a kernel prior (``ident.regularization``), ``prior_<name>``
+IDENT_PATTERNS = (r"prior_\w+",)
 
 OBSERVER = spec(
-    always=("fit_energy", "fit_y1", "fit_y10", "fit_cp", "t_trans", "pod_energy_10", "rho_A_s", "rho_A_w",
+    always=("fit_energy", "fit_mse", "fit_y1", "fit_y10", "fit_cp", "t_trans", "pod_energy_10", "rho_A_s", "rho_A_w",
             "rho_A_identified", "n_poles_stabilized", "ident_method", "past_horizon", "future_horizon",
             "horizon_criterion", "sensor_rel_err_lstsq", "sensor_err_drop_modes", "t_conv_distance",
             "first_mode_at_sensor", "seconds_data", "seconds_pod", "seconds_ident", "seconds_validation",
             "seconds_oracle"),
-    optional=(*IDENT_INFO, "sensor_rel_err_exact", "fit_energy_oracle", "fit_energy_oracle_full",
+    optional=(*IDENT_INFO, "sensor_rel_err_exact", "fit_energy_oracle", "fit_energy_oracle_full", "fit_mse_oracle",
               "oracle_innovation_variance", "sensor_variance", "sensor_noise_G", "oracle_error"),
+    patterns=IDENT_PATTERNS,
 )
 
 STABILITY = spec(
@@ -89,6 +93,7 @@ CONTROL = spec(
     optional=(*(f"ref_{k}" for k in (*_REDUCTIONS, "rho_closed_loop", "reduction")),
               "gap_energy_reduction", "gap_cp_rms_reduction", "paper_energy_reduction", "paper_cp_rms_reduction",
               "seconds_reference", *IDENT_INFO),
+    patterns=IDENT_PATTERNS,
 )
 
 #: the columns of the comparison table, each also written per estimator as ``<column>_<estimator>``

@@ -92,6 +92,7 @@ def run(cfg: RunConfig, plan: Plan) -> ObserverResult:
         v = val.validate_observer(observer, test.t, test.s, pr.Y_test, test.sensors["cp"], C_p,
                                   plan.val_i0, plan.window, cfg.validation.transient_window)
         m = dict(v.metrics)
+        m["fit_mse"] = val.fit_mse(pr.Y_test[:, plan.window[0]:plan.window[1]], v.Y_est[:, plan.window[0]:plan.window[1]])
         finite = bool(np.all(np.isfinite(v.Y_est[:, plan.val_i0:])))
         # a diverged observer: non-finite estimate or an unstable A~_s (it would diverge on a longer record)
         m["status"] = "ok" if finite and rho_s < 1.0 else "diverged"
