@@ -10,7 +10,7 @@ import numpy as np
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent.parent / "tests"))
 from conftest import compose
 from dynobs.run import prepare
-from dynobs import pipeline as pl, validation as val, observer as obs, ident as ident_mod
+from dynobs import stages as pl, validation as val, observer as obs, ident as ident_mod
 from dynobs.config import make_plan
 from pathlib import Path
 

@@ -10,8 +10,8 @@ import numpy as np
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent.parent / "tests"))
 from conftest import compose
 from dynobs.run import prepare
-from dynobs import pipeline as pl, validation as val, observer as obs, lse as lse_mod
-from dynobs.compare.estimators import identify_multi_input
+from dynobs import stages as pl, validation as val, observer as obs, lse as lse_mod
+from dynobs.tasks.estimators import identify_multi_input
 from dynobs.config import make_plan
 from pathlib import Path
 spec = json.loads(sys.argv[1])

@@ -99,7 +99,7 @@ def test_the_oracle_bounds_the_mean_square_fit(compose_cfg, gl_cache, sensor_noi
     same sensor beats it (on FIT_E, the FIT of the energy, it may: the oracle is a reference there)."""
     cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}",
                                            f"solver.sensor_noise={sensor_noise}", "progress=false"]))
-    m = P.run_observer_task(cfg, make_plan(cfg)).metrics
+    m = T_obs.run(cfg, make_plan(cfg)).metrics
     print(f"G/var(s) = {sensor_noise}: FIT_mse observer {m['fit_mse']:.3f}, oracle {m['fit_mse_oracle']:.3f}; "
           f"FIT_E {m['fit_energy']:.2f}, {m['fit_energy_oracle']:.2f}")
     assert m["fit_mse"] <= m["fit_mse_oracle"] + 0.02
