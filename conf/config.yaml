@@ -1,6 +1,8 @@
 # dynobs: the dynamic observer of Guzmán Iñigo, Sipp & Schmid (JFM 2014), §4.
-#   python -m dynobs.run                          # the paper's flow (solver=blasius)
-#   python -m dynobs.run solver=ginzburg_landau   # the built-in Ginzburg–Landau amplifier (< 1 min)
+#   dynobs                          # the paper's flow (solver=blasius); dynobs is python -m dynobs.run
+#   dynobs solver=ginzburg_landau   # the built-in Ginzburg–Landau amplifier (< 1 min)
+# Installed with the package as dynobs.conf (Hydra's pkg://dynobs.conf); a user's own config
+# directory joins it with --config-dir <dir> or hydra.searchpath=[file://<dir>].
 # Every key is typed by a schema in dynobs/config.py (and the solvers' Config):
 # an unknown key or a wrong type fails at composition, naming the key.
 defaults:
@@ -30,15 +32,17 @@ hydra:
       Runs one task of the paper per call and leaves metrics.json, run.rrd, figures and a
       row of the results table in its run directory.
     footer: |
-      Commands:
-        python -m dynobs.run                                  §4 on the boundary layer (paper grid)
-        python -m dynobs.run solver=ginzburg_landau           the built-in amplifier, ~10 s
-        python -m dynobs.run experiment=stability             §2.2, Figures 2-3
-        python -m dynobs.run experiment=verify_solver         the solver against stability theory
-        python -m dynobs.run -m +sweep=fig10_nsnap            Figure 10(a) (also +sweep=fig10_k)
-        python -m dynobs.run experiment=control               §6, Figure 16 (control=lqr_energy | lqr_cp)
-        python -m dynobs.run -m +sweep=control_weight         §6 trade-off: reduction against u_rms over l
-        python -m dynobs.run --cfg job                        print the composed config
+      Commands (dynobs is python -m dynobs.run):
+        dynobs                                                §4 on the boundary layer (paper grid)
+        dynobs solver=ginzburg_landau                         the built-in amplifier, ~10 s
+        dynobs experiment=stability                           §2.2, Figures 2-3
+        dynobs experiment=verify_solver                       the solver against stability theory
+        dynobs -m +sweep=fig10_nsnap                          Figure 10(a) (also +sweep=fig10_k)
+        dynobs experiment=control                             §6, Figure 16 (control=lqr_energy | lqr_cp)
+        dynobs -m +sweep=control_weight                       §6 trade-off: reduction against u_rms over l
+        dynobs --cfg job                                      print the composed config
+        dynobs --config-dir <dir> solver=<yours>              your own configs beside these (same groups)
+        dynobs 'hydra.searchpath=[file://<dir>]' ...          the same, as a search-path entry
         python -m dynobs.sweep <sweep dir>                    aggregate a sweep by hand
         rerun <run dir>/run.rrd                               open a recording
       Every key is typed: an unknown key or a bad value fails before any work, naming the key.

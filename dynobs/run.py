@@ -1,4 +1,4 @@
-"""The Hydra entry point: ``python -m dynobs.run [overrides]`` (or ``python -m dynobs``).
+"""The Hydra entry point: ``dynobs [overrides]`` (or ``python -m dynobs.run``, ``python -m dynobs``).
 
 The only code that sees a DictConfig. It checks the composed config against the
 schema (unknown keys fail, whatever their prefix), turns it into the typed
@@ -31,10 +31,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .version import code_version
 
 log = logging.getLogger("dynobs.run")
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+#: where Hydra finds the app's configs: the package ``dynobs.conf`` (``conf/`` and ``sweeps/`` of
+#: the source tree, installed with the package), in a wheel and in an editable install alike
+CONFIG_PATH = "pkg://dynobs.conf"
 
 
 @dataclass(frozen=True)
@@ -142,6 +145,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     from .data.cache import write_json_atomic
 
     row = run_row(tree, overrides, cfg.task)
+    row.update(code_version())  # which code ran: dynobs_version, git_commit (dynobs.version)
     ident = {"run_id": run_dir.name + "-" + secrets.token_hex(3), "run_dir": str(run_dir),
              "host": socket.gethostname(), "pid": os.getpid(), "pid_start": process_start(os.getpid()),
              "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
@@ -182,6 +186,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
             metrics["seconds_total"] = time.perf_counter() - t0
+            metrics.update(code_version())  # which code ran, also in metrics.json (dynobs.version)
             clean = {k: json_value(v) for k, v in metrics.items()}
             write_json_atomic(run_dir / "metrics.json", clean)
             if table:
@@ -206,9 +211,6 @@ def _register() -> None:
 
     from .config import register_configs
 
-    if not (CONF_DIR / "config.yaml").exists():
-        raise SystemExit(f"dynobs cannot find its configs at {CONF_DIR}; install the project in editable mode "
-                         "from its source tree: pip install -e .")
     register_configs()
     # a short random suffix keeps run directories of runs started in the same second apart
     OmegaConf.register_new_resolver("run_uid", lambda: secrets.token_hex(3), use_cache=True, replace=True)
@@ -289,12 +291,15 @@ def _compact_composition_errors() -> None:
 
 
 def main() -> None:
-    """Register the schemas and resolvers, then hand over to Hydra."""
+    """Register the schemas and resolvers, then hand over to Hydra (the ``dynobs`` command)."""
     import hydra
+
+    from . import cli_help
 
     _register()
     _compact_composition_errors()
-    hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)()
+    cli_help.install()
+    hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="config")(_job)()
 
 
 if __name__ == "__main__":

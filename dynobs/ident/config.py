@@ -22,7 +22,7 @@ class IdentConfig:
     ``future_horizon``, ``instrument_energy``, ``stabilize`` and ``estimate_x0``.
     """
 
-    method: str = "markov"
+    method: str = "markov"  #: markov (least-squares Markov parameters) | subspace (MOESP/N4SID)
     instruments: str = "past_inputs"  #: subspace: past_inputs (PI-MOESP) | past_inputs_outputs (PO-MOESP/N4SID)
     order: int | None = None  #: model order; None = pod.k (the paper's choice)
     past_horizon: int | None = None  #: P (markov) / p (subspace), in samples; None = chosen from the data
@@ -34,8 +34,8 @@ class IdentConfig:
     stabilize: str = "none"  #: subspace: none | reflect | clip unstable poles before refitting B
     n_snap: int = 2000  #: length of the learning section, in samples
     section: int = 0  #: learning section i starts at t0 + i * dt_section
-    t0: float = 2500.0
-    dt_section: float = 500.0
+    t0: float = 2500.0  #: start of learning section 0 in the learning run
+    dt_section: float = 500.0  #: shift between consecutive learning sections
     estimate_x0: bool = True  #: subspace: fit the initial state together with B
 
     def validate(self) -> None:
