@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import cli_help
 from .version import code_version
 
 log = logging.getLogger("dynobs.run")
@@ -293,8 +294,6 @@ def _compact_composition_errors() -> None:
 def main() -> None:
     """Register the schemas and resolvers, then hand over to Hydra (the ``dynobs`` command)."""
     import hydra
-
-    from . import cli_help
 
     _register()
     _compact_composition_errors()

@@ -1,6 +1,7 @@
 """The app end to end on the Ginzburg–Landau amplifier: artefacts, recording, results table."""
 
 import json
+from importlib.metadata import version
 
 import numpy as np
 import pandas as pd
@@ -8,6 +9,7 @@ import pytest
 
 from dynobs.run import ConfigError, execute
 from dynobs.tracking.rerun import read_recording
+from dynobs.version import code_version
 
 
 def test_ginzburg_landau_run_writes_every_artefact(compose_cfg, tmp_path):
@@ -26,6 +28,10 @@ def test_ginzburg_landau_run_writes_every_artefact(compose_cfg, tmp_path):
     for key in ("fit_energy", "fit_y1", "fit_y10", "fit_cp", "pod_energy_10", "rho_A_s", "rho_A_w",
                 "seconds_pod", "seconds_ident", "seconds_validation", "status"):
         assert key in on_disk
+    # the code that ran: the package's version (and, from a checkout, its commit) in metrics and row
+    row = json.loads((run_dir / "row.json").read_text())
+    assert {k: on_disk.get(k) for k in code_version()} == {k: row.get(k) for k in code_version()} == code_version()
+    assert on_disk["dynobs_version"] == version("dynobs")
     for fig in ("fig05_pod_eigenvalues", "fig06_spectrum_s", "fig07_learning_data", "fig08_validation",
                 "fig09_fields", "fig11_sensor_error", "fig12_mode_energy"):
         assert (run_dir / f"{fig}.png").stat().st_size > 1000

@@ -4,7 +4,8 @@
 #   tools/check_wheel.sh            # with the editable install's python on PATH (an activated venv)
 #
 # 1. the reference: a GL observer run with the editable install, from an empty folder;
-# 2. python -m build (sdist, then the wheel from it) into a temporary folder;
+# 2. python -m build (sdist, then the wheel from it) into a temporary folder; the wheel holds
+#    every yaml of conf/ and sweeps/;
 # 3. a fresh virtual environment OUTSIDE the source tree, pip install dist/dynobs-*.whl;
 # 4. from an empty folder, with that environment: `dynobs --help` lists the config groups,
 #    the same GL run gives the same FIT_E bit for bit, a two-job GL sweep aggregates
@@ -33,6 +34,17 @@ ref=$(fit_hex run)
 echo "== check_wheel [$(( $(date +%s) - start )) s]: python -m build"
 python -m build --outdir "$work/dist" "$root" > "$work/build.log" 2>&1 || { tail -30 "$work/build.log"; fail "the build failed"; }
 wheel=$(ls "$work"/dist/dynobs-*.whl)
+python3 - "$wheel" "$root" <<'EOF' || fail "the wheel's configs differ from conf/ and sweeps/ (missing, extra) above"
+import pathlib, sys, zipfile
+wheel, root = sys.argv[1], pathlib.Path(sys.argv[2])
+inside = {n.removeprefix("dynobs/conf/") for n in zipfile.ZipFile(wheel).namelist()
+          if n.startswith("dynobs/conf/") and n.endswith(".yaml")}
+conf = {p.relative_to(root / "conf").as_posix() for p in (root / "conf").rglob("*.yaml")}
+source = {c for c in conf if not c.startswith("sweep/")} | {f"sweep/{p.name}" for p in (root / "sweeps").glob("*.yaml")}
+if inside != source:
+    print(sorted(source - inside), sorted(inside - source), file=sys.stderr)
+    sys.exit(1)
+EOF
 
 echo "== check_wheel [$(( $(date +%s) - start )) s]: fresh venv outside the source tree, pip install $(basename "$wheel")"
 python3 -m venv "$work/venv"
