@@ -70,7 +70,7 @@ def test_schema_and_hydra_groups_are_hidden():
     assert not visible_group("schema/solver") and not visible_group("hydra/launcher")
 
 
-def test_help_lists_the_groups_and_describes_the_keys(tmp_path):
+def test_help_lists_the_groups_and_describes_the_keys(compose_cfg, tmp_path):
     p = subprocess.run([sys.executable, "-m", "dynobs.run", "solver=ginzburg_landau", "--help"],
                        cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
@@ -78,5 +78,6 @@ def test_help_lists_the_groups_and_describes_the_keys(tmp_path):
     groups = {line.split(":")[0] for line in lines if ": " in line and not line.startswith(" ")}
     assert {"solver", "experiment", "sweep", "pod", "ident", "control"} <= groups
     assert not any(g.startswith(("schema", "hydra")) for g in groups)
-    assert any(line.split()[:3] == ["pod.k=12", "modes", "kept"] for line in lines)  # GL's k, the schema's text
+    k = compose_cfg(["solver=ginzburg_landau"]).pod.k
+    assert [f"pod.k={k}", "modes", "kept"] in [line.split()[:3] for line in lines]  # GL's k, the schema's text
     assert not list(tmp_path.iterdir())  # --help writes nothing

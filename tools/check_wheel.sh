@@ -3,7 +3,8 @@
 #
 #   tools/check_wheel.sh            # with the editable install's python on PATH (an activated venv)
 #
-# 1. the reference: a GL observer run with the editable install, from an empty folder;
+# 1. the reference: a GL observer run with the editable install, from an empty folder (while
+#    the wheel is built and installed);
 # 2. python -m build (sdist, then the wheel from it) into a temporary folder; the wheel holds
 #    every yaml of conf/ and sweeps/;
 # 3. a fresh virtual environment OUTSIDE the source tree, pip install dist/dynobs-*.whl;
@@ -20,16 +21,21 @@ case "$work/" in "$root"/*) echo "check_wheel: the temporary folder $work is ins
 trap 'echo "check_wheel: FAILED; its files are in $work" >&2' ERR
 start=$(date +%s)
 gl=(solver=ginzburg_landau progress=false hydra.run.dir=run)
+reference=
 
-fail() { echo "check_wheel: $*" >&2; exit 1; }
+fail() {
+  echo "check_wheel: FAILED: $*; its files are in $work" >&2
+  [[ -z "$reference" ]] || kill "$reference" 2> /dev/null || true
+  exit 1
+}
 
 # FIT_E of a run directory, exactly (float.hex)
 fit_hex() { python3 -c 'import json,sys; print(float(json.load(open(sys.argv[1]))["fit_energy"]).hex())' "$1/metrics.json"; }
 
-echo "== check_wheel [$(( $(date +%s) - start )) s]: reference GL run with the editable install ($(command -v python))"
-mkdir "$work/editable" && cd "$work/editable"
-python -m dynobs.run "${gl[@]}" > run.out 2>&1 || { tail -20 run.out; fail "the editable GL run failed"; }
-ref=$(fit_hex run)
+echo "== check_wheel [$(( $(date +%s) - start )) s]: reference GL run with the editable install ($(command -v python)), in the background"
+mkdir "$work/editable"
+(cd "$work/editable" && python -m dynobs.run "${gl[@]}" > run.out 2>&1) &
+reference=$!
 
 echo "== check_wheel [$(( $(date +%s) - start )) s]: python -m build"
 python -m build --outdir "$work/dist" "$root" > "$work/build.log" 2>&1 || { tail -30 "$work/build.log"; fail "the build failed"; }
@@ -55,6 +61,10 @@ export PATH="$work/venv/bin:$PATH"
 [[ $(command -v dynobs) == "$work/venv/bin/dynobs" ]] || fail "dynobs is not the wheel's console script"
 where=$(python -c 'import dynobs, importlib.resources as r; print(dynobs.__file__, r.files("dynobs.conf"))')
 case "$where" in *"$root"*) fail "the wheel's python imports dynobs from the source tree: $where";; esac
+
+wait "$reference" || { tail -20 "$work/editable/run.out"; reference=; fail "the editable GL run failed"; }
+reference=
+ref=$(fit_hex "$work/editable/run")
 
 echo "== check_wheel [$(( $(date +%s) - start )) s]: dynobs --help"
 dynobs --help > help.txt 2>&1 || { cat help.txt; fail "dynobs --help failed"; }
