@@ -43,7 +43,7 @@ def test_a_package_in_a_checkout_is_found_and_a_wheel_inside_one_is_not(tmp_path
 
 
 def test_the_commit_is_recorded_exactly_when_the_package_is_a_checkout_s():
-    keys = code_version()
+    keys = code_version.__wrapped__()  # not the process's cached answer: HEAD may have moved since
     top = git_checkout(Path(dynobs.__file__).parent)
     assert ("git_commit" in keys) == (top is not None)
     if top is not None:
