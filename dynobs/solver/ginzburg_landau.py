@@ -47,27 +47,27 @@ from .spectral import chebyshev, trapezoid_weights
 class Config:
     """Parameters of the Ginzburg–Landau noise amplifier (``solver=ginzburg_landau``)."""
 
-    name: str = "ginzburg_landau"
+    name: str = "ginzburg_landau"  #: solver name
     dt: float = 0.5  #: sampling interval of sensors and snapshots
     n_sub: int = 4  #: noise sub-steps per sampling interval
-    U: float = 2.0
-    c_u: float = 0.2
-    c_d: float = -1.0
-    mu0: float = 0.38
-    mu2: float = -0.01
+    U: float = 2.0  #: advection speed U (nu = U + 2 i c_u)
+    c_u: float = 0.2  #: c_u of nu = U + 2 i c_u
+    c_d: float = -1.0  #: dispersion c_d of gamma = 1 + i c_d
+    mu0: float = 0.38  #: amplification mu0 (globally unstable above 0.3977)
+    mu2: float = -0.01  #: curvature of mu(x) = mu0 - c_u^2 + mu2 x^2 / 2
     n_points: int = 160  #: Chebyshev collocation points (interior + 2 boundary)
     half_length: float = 60.0  #: domain [-L, L]
     x_w: float = -11.0  #: centre of the unknown noise source
-    sigma_w: float = 1.0
+    sigma_w: float = 1.0  #: width of the noise source F_w
     W: float = 1.0  #: intensity of the white noise w(t)
     sensor_noise: float = 0.0  #: G / var(s): white noise g(n) added to s after simulation (Eq. 3.4a)
     sensor_noise_seed: int = 0  #: seed of the sensor-noise generator (with the run's data seed)
     x_s: float = -7.0  #: input sensor s
     x_cp: float = 12.0  #: downstream sensor cp
-    sigma_sensor: float = 1.0
+    sigma_sensor: float = 1.0  #: width of the sensors' Gaussian kernels
     window: list[float] = field(default_factory=lambda: [-8.0, 20.0])  #: snapshot window
     x_u: float = -3.0  #: centre of the actuator B_u (§6 of [1]: downstream of the sensor s)
-    sigma_u: float = 1.0
+    sigma_u: float = 1.0  #: width of the actuator B_u
     impulse_time: float = 1000.0  #: length of the stored actuator impulse response (fast closed loop)
 
 

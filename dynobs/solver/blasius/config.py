@@ -57,20 +57,20 @@ class GaussianForceConfig:
     g = amplitude * exp(-((x-x)/sigma_x)^2 - ((y-y)/sigma_y)^2).
     """
 
-    x: float = 50.0
-    y: float = 0.95
-    sigma_x: float = 4.0
-    sigma_y: float = 0.25
-    amplitude: float = 1.0
-    kind: str = "solenoidal"
+    x: float = 50.0  #: centre, streamwise
+    y: float = 0.95  #: centre, wall-normal
+    sigma_x: float = 4.0  #: streamwise width
+    sigma_y: float = 0.25  #: wall-normal width
+    amplitude: float = 1.0  #: amplitude of g
+    kind: str = "solenoidal"  #: solenoidal | normal | streamwise
 
 
 @dataclass
 class WallSensorConfig:
     """Wall-shear sensor of Eq. (2.3) of [1]: int_x^{x+width} du/dy|_{y=0} dx."""
 
-    x: float = 200.0
-    width: float = 0.5
+    x: float = 200.0  #: upstream end of the sensor
+    width: float = 0.5  #: streamwise length integrated over
 
 
 @dataclass
@@ -80,9 +80,9 @@ class SensorArrayConfig:
     Signals are named ``lse{n}_{x_start}_{x_end}_{k:02d}``, k = 0..n-1.
     """
 
-    n: int = 10
-    x_start: float = 500.0
-    x_end: float = 950.0
+    n: int = 10  #: sensors in the array
+    x_start: float = 500.0  #: first sensor
+    x_end: float = 950.0  #: last sensor
 
 
 def _default_arrays() -> list[SensorArrayConfig]:
@@ -98,11 +98,11 @@ def _default_arrays() -> list[SensorArrayConfig]:
 class SnapshotConfig:
     """Snapshot window Omega_snap = (x_min, x_max) x (y_min, y_max) and subsampling."""
 
-    x_min: float = 150.0
-    x_max: float = 950.0
-    y_min: float = 0.0
-    y_max: float = 40.0
-    stride_x: int = 1
+    x_min: float = 150.0  #: window, streamwise start
+    x_max: float = 950.0  #: window, streamwise end
+    y_min: float = 0.0  #: window, wall-normal start
+    y_max: float = 40.0  #: window, wall-normal end
+    stride_x: int = 1  #: keep every stride_x-th grid point in x
 
 
 @dataclass
@@ -111,10 +111,10 @@ class FringeConfig:
     (Nordström step) from 0 at ``start`` to ``strength`` at ``start + rise``, held to
     ``start + length`` (the end of the computational domain)."""
 
-    start: float = 1000.0
-    length: float = 100.0
-    rise: float = 60.0
-    strength: float = 0.2
+    start: float = 1000.0  #: where the fringe starts
+    length: float = 100.0  #: its length (to the end of the computational domain)
+    rise: float = 60.0  #: length over which lambda rises from 0 to strength
+    strength: float = 0.2  #: the largest lambda
 
 
 @dataclass
