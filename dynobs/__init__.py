@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from .version import __version__
+
 _LAZY = {"load_observer": "dynobs.export", "load_controller": "dynobs.export"}
 
-__all__ = sorted(_LAZY)
+__all__ = ["__version__", *sorted(_LAZY)]
 
 
 def __getattr__(name: str) -> Any:

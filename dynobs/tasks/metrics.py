@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 #: written by the entry for every run, whatever its task (:mod:`dynobs.run`)
 RUN_KEYS = frozenset({"status", "error", "seconds_total", "host", "pid", "pid_start", "dynobs_version",
-                      "git_commit"})
+                      "git_commit", "git_dirty"})
 
 
 @dataclass(frozen=True)
