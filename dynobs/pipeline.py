@@ -100,6 +100,11 @@ def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
     what = (f"{'learning' if which == 'learn' else 'testing'} dataset (data.seed_{which}={seed})"
             + ("" if u is None else " with the actuator excitation"))
 
+    if "simulate" not in getattr(solver, "capabilities", ("simulate",)):  # a recorded flow: read, not simulated
+        ds = solver.load(cfg.solver, role, n_time=n_time)
+        _check_finite_once(ds, key=f"data ({role} run, {ds.path})")
+        return ds
+
     def make(path: Path) -> None:
         kw = {} if u is None else {"u": u}
         solver.simulate(cfg.solver, n_time=n_time, rng=np.random.default_rng(seed), path=path,
@@ -284,7 +289,7 @@ def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cac
     """
     resp = noise_response(cfg, cache_root)
     if resp is None:
-        return {}
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
     h_Y = np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)  # (k, n_w, K+1)
     G = cfg.solver.sensor_noise * resp.sensor_variance
     wp = oracle_mod.wiener_predictor(resp.s, h_Y, W=resp.W, G=G)

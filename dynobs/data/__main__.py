@@ -1,5 +1,8 @@
 """``python -m dynobs.data verify <path> [--remove]``: check cache entries in full.
 
+Also ``import FILE --to DATASET.zarr``, ``check DATASET`` and ``example --to DIR``
+(:mod:`dynobs.data.cli`: the open dataset format).
+
 ``<path>`` is one entry (a dataset, POD or impulse-response directory) or any directory
 above entries (``outputs/cache``). Every file of every entry is hashed again and its
 arrays checked finite against the entry's content id (``content.json``); one line per
@@ -15,6 +18,7 @@ import sys
 from pathlib import Path
 
 from .cache import discard
+from .cli import add_commands, run_command
 from .integrity import CONTENT_FILE, DamagedEntry, check_entry, find_entries, guess_kind
 
 
@@ -47,7 +51,10 @@ def main(argv: list[str] | None = None) -> int:
     v = sub.add_parser("verify", help="check cache entries in full against their content ids")
     v.add_argument("path", type=Path)
     v.add_argument("--remove", action="store_true", help="delete the entries that fail")
+    add_commands(sub)
     args = ap.parse_args(argv)
+    if args.command != "verify":
+        return run_command(args)
     if not args.path.exists():
         print(f"error: {args.path} does not exist", file=sys.stderr)
         return 2

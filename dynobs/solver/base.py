@@ -55,6 +55,7 @@ import numpy as np
 REGISTRY: dict[str, str] = {
     "blasius": "dynobs.solver.blasius",
     "ginzburg_landau": "dynobs.solver.ginzburg_landau",
+    "file": "dynobs.solver.file",  # a dataset from a file: no simulate (capabilities = frozenset())
 }
 
 
