@@ -23,6 +23,7 @@ message is one line naming the file, the variable and the problem.
 
 from __future__ import annotations
 
+import glob
 import importlib
 from collections.abc import Callable
 from pathlib import Path
@@ -54,6 +55,8 @@ def detect_format(path: Path) -> str:
         if (path / "system").is_dir() or (path / "constant").is_dir():
             return "openfoam"
         return "piv"
+    if any(c in path.name for c in "*?["):
+        return detect_format(Path(sorted(glob.glob(str(path)))[0]))
     if path.suffix in SUFFIXES:
         return SUFFIXES[path.suffix]
     if path.suffix[:2] == ".f" and path.suffix[2:].isdigit():
@@ -80,7 +83,7 @@ def import_file(path: Path | str, to: Path | str, roles: Roles | None = None, *,
         The file, the variable and the problem, in one line; nothing is written at ``to``.
     """
     path, to = Path(path), Path(to)
-    if not path.exists():
+    if not path.exists() and not glob.glob(str(path)):
         raise ImportFailure(str(path), "-", "no such file or directory")
     fmt = fmt or detect_format(path)
     roles = roles or Roles()

@@ -213,6 +213,8 @@ def assemble(src: Source, roles: Roles, *, report: Callable[[str], None] = print
     space_shape = blocks[0].shape[1:]
     try:
         dims, coords, perm = _coords(src, roles, space_shape)
+    except ImportFailure:
+        raise
     except ValueError as exc:
         raise ImportFailure(f, "grid", str(exc)) from None
     snaps = np.stack([np.transpose(b, (0, *(p + 1 for p in perm))) for b in blocks], axis=1).astype(np.float32)
