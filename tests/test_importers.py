@@ -47,12 +47,18 @@ def fields_2d(flow):
     return x, t, u, v, s
 
 
-def identify(path, tmp_path):
-    """FIT_E of the observer identified on the first 2000 time units, tested on the rest."""
-    cfg = _cfg(tmp_path / "cache", "solver=file", f"solver.path={path}", "solver.split=2000", "solver.sensor=s",
-               "solver.cp=cp", "data.learn_duration=1900", "ident.section=0")
+def identify(path, tmp_path, *short):
+    """FIT_E of the observer identified on the first 2000 time units, tested on the rest (or on a
+    shorter record: ``short=SHORT``)."""
+    parts = short or ("solver.split=2000", "data.learn_duration=1900")
+    cfg = _cfg(tmp_path / "cache", "solver=file", f"solver.path={path}", "solver.sensor=s", "solver.cp=cp",
+               "ident.section=0", *parts)
     return P.run_observer_task(cfg, make_plan(cfg)).metrics["fit_energy"]
 
+
+#: a record of 1850 time units (3701 samples): learning 1100, testing 700
+SHORT = ("solver.split=1150", "data.learn_duration=1100", "data.test_duration=700", "validation.window=[200,600]")
+N_SHORT = 3701
 
 ROLES_2D = dict(components=["u", "v"], time="t", grid={"y": "y", "x": "x"},
                 sensors={"s": Sensor(var="s", x=-7.0), "cp": Sensor(probe={"component": "u", "at": {"x": 12.0, "y": 0.3}})},
@@ -226,7 +232,10 @@ def _gl_at(flow, xp):
     return re, im  # (n_time, n_points)
 
 
-def test_nek5000_series_written_by_pymech_imports_with_gll_weights(flow, tmp_path):
+@pytest.mark.parametrize("n", [20, pytest.param(N_SHORT, marks=pytest.mark.slow)])
+def test_nek5000_series_written_by_pymech_imports_with_gll_weights(flow, tmp_path, n):
+    """A Nek5000 series of n field files written by pymech: the GLL mass matrix, the values, and
+    (the long series, slow) an observer identified on it."""
     from pymech.core import HexaData
     import pymech
 
@@ -234,7 +243,6 @@ def test_nek5000_series_written_by_pymech_imports_with_gll_weights(flow, tmp_pat
     nel, lx = 6, 5
     xg, _ = gll_nodes_weights(lx)
     edges = np.linspace(-8.0, 20.0, nel + 1)
-    n = 2400
     pts = []
     for e in range(nel):
         X = edges[e] + (xg + 1) / 2 * (edges[e + 1] - edges[e])
@@ -258,10 +266,62 @@ def test_nek5000_series_written_by_pymech_imports_with_gll_weights(flow, tmp_pat
             h.elem[e].vel[1, 0] = (im[k, off : off + m] * np.exp(-yp[off : off + m])).reshape(lx, lx)
             off += m
         pymech.writenek(str(tmp_path / f"gl0.f{k + 1:05d}"), h)
-    np.save(tmp_path / "s.npy", s)
-    roles = Roles(sensors={"s": Sensor(var="s"), "cp": Sensor(probe={"component": "u", "at": {"x": 12.0, "y": 0.0}})})
-    src_roles = roles
-    import_file(tmp_path / "gl0.f00001", tmp_path / "nek.zarr", src_roles, report=lambda line: None)
+    probe = lambda x0: Sensor(probe={"component": "u", "at": {"x": x0, "y": 0.0}}, x=x0)
+    roles = Roles(sensors={"s": probe(-7.0), "cp": probe(12.0)}, input_sensor="s", downstream_sensor="cp")
+    import_file(tmp_path / "gl0.f00001", tmp_path / "nek.zarr", roles)
+    ds = open_zarr(tmp_path / "nek.zarr")
+    assert ds.n_time == n and ds.grid.components == ("u", "v") and ds.grid.shape == (nel * lx * lx,)
+    assert ds.dt == pytest.approx(0.5)
+    assert ds.weights[: lx * lx].sum() == pytest.approx((edges[1] - edges[0]) * 1.5, rel=1e-12)  # GLL mass matrix
+    assert ds.weights.sum() == pytest.approx(2 * 28.0 * 1.5, rel=1e-12)  # two components over [-8, 20] x [0, 1.5]
+    np.testing.assert_allclose(ds.snapshot_data[9, : nel * lx * lx], re[9] * np.exp(-yp), rtol=1e-6, atol=1e-7)
+    if n == N_SHORT:
+        assert identify(tmp_path / "nek.zarr", tmp_path, *SHORT) > 80.0
+
+
+@pytest.mark.parametrize("n", [20, pytest.param(N_SHORT, marks=pytest.mark.slow)])
+def test_openfoam_case_written_by_foamlib_imports_with_cell_volumes(flow, tmp_path, n):
+    """A 2-D OpenFOAM case (U, C, V in its time directories, as foamlib writes them); the long one
+    (slow) is identified."""
+    from foamlib import FoamFieldFile
+
+    x, t, q, s = flow
+    xe = np.linspace(-8.0, 20.0, 29)
+    ye = np.array([0.0, 0.4, 1.0, 1.5])
+    xc, yc = (xe[1:] + xe[:-1]) / 2, (ye[1:] + ye[:-1]) / 2
+    Xc, Yc = np.meshgrid(xc, yc)
+    vol = np.outer(np.diff(ye), np.diff(xe)).ravel() * 0.1  # a slab 0.1 deep
+    re, im = _gl_at(flow, Xc.ravel())
+    case = tmp_path / "case"
+    (case / "system").mkdir(parents=True)
+    (case / "system" / "controlDict").write_text("FoamFile { format ascii; class dictionary; object controlDict; }\n"
+                                                 "application icoFoam;\n")
+
+    def write(d, name, cls, values, dims):
+        d.mkdir(exist_ok=True)
+        f = FoamFieldFile(d / name)
+        f.header = {"version": 2.0, "format": "ascii", "class": cls, "object": name}  # type: ignore[assignment]
+        f.dimensions = dims
+        f.internal_field = values
+        f.boundary_field = {}
+
+    for k in range(1, n + 1):
+        d = case / f"{t[k - 1] + 0.5:g}"
+        U = np.column_stack([re[k - 1] * np.exp(-Yc.ravel()), im[k - 1] * np.exp(-Yc.ravel()), np.zeros(Xc.size)])
+        write(d, "U", "volVectorField", U, [0, 1, -1, 0, 0, 0, 0])
+        if k == 1:
+            write(d, "C", "volVectorField", np.column_stack([Xc.ravel(), Yc.ravel(), np.full(Xc.size, 0.05)]),
+                  [0, 1, 0, 0, 0, 0, 0])
+            write(d, "V", "volScalarField::Internal", vol, [0, 3, 0, 0, 0, 0, 0])
+    probe = lambda x0: Sensor(probe={"component": "Ux", "at": {"x": x0, "y": 0.2}}, x=x0)
+    roles = Roles(sensors={"s": probe(-7.0), "cp": probe(12.0)}, input_sensor="s", downstream_sensor="cp")
+    import_file(case, tmp_path / "foam.zarr", roles)
+    ds = open_zarr(tmp_path / "foam.zarr")
+    assert ds.grid.components == ("Ux", "Uy") and ds.n_time == n  # Uz is zero: a 2-D case
+    np.testing.assert_allclose(ds.weights, np.concatenate([vol, vol]))
+    np.testing.assert_allclose(ds.t, t[:n] + 0.5)
+    if n == N_SHORT:
+        assert identify(tmp_path / "foam.zarr", tmp_path, *SHORT) > 80.0
 
 
 def test_bad_files_give_one_line_and_leave_nothing(flow, tmp_path):
