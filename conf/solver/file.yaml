@@ -1,12 +1,12 @@
 # @package _global_
 # A recorded flow in the open dataset format (docs/dataset.md), made by
-#   python -m dynobs.data import FILE --to DATASET.zarr   (or: python -m dynobs.data example --to DIR)
+#   python -m dynobs.data import FILE --to DATASET.zarr   (or: python -m dynobs.solver.example --to DIR)
 # and run with
 #   python -m dynobs.run solver=file solver.path=DATASET.zarr solver.sensor=NAME solver.cp=NAME2 \
 #       solver.path_test=TEST.zarr          (or solver.split=T: the testing part of one record starts at T)
 # A file provides snapshots and signals only: no Wiener oracle (no noise responses), no sensor noise.
 # The time scales below are those of the example dataset (the Ginzburg–Landau amplifier sampled
-# every 0.5, as python -m dynobs.data example writes it); set data.*, pod.*, ident.* and
+# every 0.5, as python -m dynobs.solver.example writes it); set data.*, pod.*, ident.* and
 # validation.* to the time scales of your record.
 defaults:
   - /schema/solver@solver: file

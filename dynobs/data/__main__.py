@@ -1,7 +1,7 @@
 """``python -m dynobs.data verify <path> [--remove]``: check cache entries in full.
 
-Also ``import FILE --to DATASET.zarr``, ``check DATASET`` and ``example --to DIR``
-(:mod:`dynobs.data.cli`: the open dataset format).
+Also ``import FILE --to DATASET.zarr`` and ``check DATASET`` (:mod:`dynobs.data.cli`: the
+open dataset format).
 
 ``<path>`` is one entry (a dataset, POD or impulse-response directory) or any directory
 above entries (``outputs/cache``). Every file of every entry is hashed again and its

@@ -1,12 +1,13 @@
-"""The open-format commands of ``python -m dynobs.data``: ``import``, ``check``, ``example``.
+"""The open-format commands of ``python -m dynobs.data``: ``import`` and ``check``.
 
 ``import FILE --to DATASET.zarr [--map roles.yaml] [--format F] [role options]``
     import a file (:mod:`dynobs.data.importers`); a bad file gives one line naming the file,
     the variable and the problem, exit status 1, and nothing at ``--to``.
 ``check DATASET [--velocity V]``
     one line per problem (:mod:`dynobs.data.check`); exit status 1 if any.
-``example --to DIR``
-    the example datasets of the README (``DIR/learn.zarr``, ``DIR/test.zarr``).
+
+The README's example datasets are written by ``python -m dynobs.solver.example --to DIR``
+(a simulated flow: a source, above this package).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from .importers.roles import Roles, parse_probe_arg, parse_sensor_arg
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Add ``import``, ``check`` and ``example`` to the ``python -m dynobs.data`` parser."""
+    """Add ``import`` and ``check`` to the ``python -m dynobs.data`` parser."""
     im = sub.add_parser("import", help="import a file (netCDF, HDF5, .mat, Nek5000, OpenFOAM, PIV) into DATASET.zarr")
     im.add_argument("file", type=Path)
     im.add_argument("--to", type=Path, required=True, help="the open-format dataset to write (NAME.zarr)")
@@ -43,8 +44,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     ch = sub.add_parser("check", help="list what would make a run on DATASET fail or lie, one line each")
     ch.add_argument("path", type=Path)
     ch.add_argument("--velocity", type=float, help="convective velocity, for the record-length check")
-    ex = sub.add_parser("example", help="write the README's example datasets (learn.zarr, test.zarr)")
-    ex.add_argument("--to", type=Path, required=True)
 
 
 def _roles(args: argparse.Namespace) -> Roles:
@@ -59,7 +58,7 @@ def _roles(args: argparse.Namespace) -> Roles:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """Run ``import``, ``check`` or ``example``; returns the exit status."""
+    """Run ``import`` or ``check``; returns the exit status."""
     if args.command == "import":
         try:
             rec = import_file(args.file, args.to, _roles(args), fmt=args.format, overwrite=args.overwrite,
@@ -79,12 +78,6 @@ def run_command(args: argparse.Namespace) -> int:
         if not problems:
             print(f"{args.path}: ok")
         return 1 if problems else 0
-    if args.command == "example":
-        from ..solver.example import write_example  # the example is a simulated flow: a source, above data
-
-        for p in write_example(args.to):
-            print(p)
-        return 0
     raise ValueError(f"unknown command {args.command!r}")
 
 

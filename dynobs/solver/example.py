@@ -1,6 +1,6 @@
 """An example recorded flow: the Ginzburg–Landau amplifier written in the open dataset format.
 
-``python -m dynobs.data example --to DIR`` writes ``DIR/learn.zarr`` and ``DIR/test.zarr``
+``python -m dynobs.solver.example --to DIR`` writes ``DIR/learn.zarr`` and ``DIR/test.zarr``
 (two runs of the built-in amplifier, noise seeds 1 and 2, sampled every 0.5, the time
 scales of ``conf/solver/file.yaml``), so that the two commands of the README (import, run)
 can be tried on a file without a file of one's own::
@@ -14,6 +14,7 @@ identifies the same observer as the built-in flow.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import tempfile
 from pathlib import Path
@@ -62,3 +63,16 @@ def write_example(directory: Path | str, *, runs=RUNS, cfg: gl.Config | None = N
             export_zarr(ds, directory / name, provenance=prov, overwrite=True)
         out.append(directory / name)
     return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m dynobs.solver.example", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--to", type=Path, required=True, help="directory of the example datasets")
+    args = ap.parse_args(argv)
+    for p in write_example(args.to):
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
