@@ -192,3 +192,13 @@ def test_cli_import_check_and_run(gl, tmp_path):
             "progress=false", f"hydra.run.dir={tmp_path / 'run'}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp_path / "run" / "metrics.json").exists()
+
+
+def test_example_datasets_carry_their_sensors(tmp_path):
+    """python -m dynobs.solver.example writes open-format GL runs with the sensors' positions."""
+    from dynobs.solver.example import write_example
+
+    (path,) = write_example(tmp_path, runs=(("short.zarr", 1, 50.0),))
+    ds = open_zarr(path)
+    assert ds.n_time == 101 and ds.meta["sensor_x"] == {"s": -7.0, "cp": 12.0}
+    assert ds.meta["input_sensor"] == "s" and "cp" in ds.sensors

@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -171,11 +170,3 @@ def load(cfg: Config, role: str, *, n_time: int) -> Dataset:
                          "(python -m dynobs.data check lists the gaps); resample the record before importing it")
     return Dataset(t, ds.s, ds.sensors, ds.snapshot_data, ds.weights, ds.grid, ds.sensor_ops,
                    {**ds.meta, "t_offset": float(ds.t[0])}, ds.path, ds.content_id)
-
-
-def describe(cfg: Config) -> dict[str, Any]:
-    """What the run reads, for logs and provenance."""
-    return {"path": cfg.path, "path_test": cfg.path_test, "sensor": cfg.sensor, "cp": cfg.cp,
-            "dt": cfg.dt, "split": cfg.split, "n_time": int(_open(cfg.path, "path").sizes["time"]),
-            "capabilities": sorted(capabilities_of(cfg))}
-
