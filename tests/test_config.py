@@ -28,6 +28,10 @@ def test_every_solver_composes_to_its_schema(compose_cfg, solver):
 
     cfg = OmegaConf.to_object(compose_cfg([f"solver={solver}"]))
     assert isinstance(cfg.solver, get_solver(solver).Config)
+    if solver == "file":  # a recorded flow needs its dataset: the plan fails naming the key
+        with pytest.raises(ValueError, match=r"solver\.path is empty"):
+            make_plan(cfg)
+        return
     make_plan(cfg)
 
 
@@ -112,11 +116,29 @@ def _stage_keys():
 _COMPOSED: dict = {}
 
 
+def _dataset_overrides(solver):
+    """solver=file reads a dataset: the example one (python -m dynobs.solver.example), written once."""
+    if solver != "file":
+        return []
+    import atexit
+    import shutil
+    import tempfile
+
+    from dynobs.solver.example import write_example
+
+    if "file_dir" not in _COMPOSED:
+        _COMPOSED["file_dir"] = tempfile.mkdtemp(prefix="dynobs-example-")
+        atexit.register(shutil.rmtree, _COMPOSED["file_dir"], True)
+        write_example(_COMPOSED["file_dir"])
+    d = _COMPOSED["file_dir"]
+    return [f"solver.path={d}/learn.zarr", f"solver.path_test={d}/test.zarr"]
+
+
 def _config(compose_cfg, solver):
     import copy
 
     if solver not in _COMPOSED:
-        _COMPOSED[solver] = OmegaConf.to_object(compose_cfg([f"solver={solver}"]))
+        _COMPOSED[solver] = OmegaConf.to_object(compose_cfg([f"solver={solver}", *_dataset_overrides(solver)]))
     return copy.deepcopy(_COMPOSED[solver])
 
 
