@@ -95,6 +95,10 @@ def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
     every load, and white noise of variance ``G`` (Eq. 3.4a) is added to s from the
     generator of (``solver.sensor_noise_seed``, ``seed``).
     """
+    if provides(cfg.solver.name, "load"):  # a recorded flow: read, not simulated
+        ds = get_source(cfg.solver.name).load(cfg.solver, role, n_time=n_time)
+        _check_finite_once(ds, key=f"data ({role} run, {ds.path})")
+        return ds
     solver = require(cfg.solver.name, "simulate", "a run of the data")
     key = {**solver_key(cfg, seed, n_time), **(extra_key or {})}
     which = "learn" if role.startswith("learn") else "test"
@@ -279,7 +283,7 @@ def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cac
     """
     resp = noise_response(cfg, cache_root)
     if resp is None:
-        return {}
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
     h_Y = np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)  # (k, n_w, K+1)
     G = cfg.solver.sensor_noise * resp.sensor_variance
     wp = oracle_mod.wiener_predictor(resp.s, h_Y, W=resp.W, G=G)

@@ -98,13 +98,19 @@ def test_one_registry_of_tasks_each_with_check_run_and_metrics() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))
-def test_every_source_declares_what_it_provides(name) -> None:
+def test_every_source_declares_what_it_provides(name, tmp_path_factory) -> None:
     src = get_source(name)
     cfg = src.Config()
+    if "load" in src.capabilities:  # a source read from files: the example dataset
+        from dynobs.solver.example import write_example
+
+        d = tmp_path_factory.mktemp("example")
+        write_example(d)
+        cfg.path, cfg.path_test = str(d / "learn.zarr"), str(d / "test.zarr")
     src.validate(cfg)
     assert src.capabilities <= set(CAPABILITIES) and isinstance(src.paper_flow, bool)
     lo, hi = src.snapshot_x_range(cfg)
-    assert lo < hi and "s" in src.signal_names(cfg)
+    assert lo < hi and len(src.signal_names(cfg)) >= 1 and all(src.sensor_words(cfg))
     for cap in src.capabilities:  # a declared capability is the function it stands for
         fn = {"simulate": "simulate", "noise_response": "noise_response", "actuator": "actuator_response",
               "closed_loop": "simulate_closed_loop", "true_system": "true_system", "full_state": "full_system",

@@ -66,6 +66,7 @@ import numpy as np
 REGISTRY: dict[str, str] = {
     "blasius": "dynobs.solver.blasius",
     "ginzburg_landau": "dynobs.solver.ginzburg_landau",
+    "file": "dynobs.solver.file",  # a dataset from a file (dynobs.data.open_format), read, not simulated
 }
 
 #: capability -> what it gives, in words (for error messages)
