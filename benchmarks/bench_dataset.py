@@ -6,7 +6,7 @@ Rows (each timed on this machine, single BLAS thread):
   3.5 GB float32, a ``dynobs.data.store`` directory) written as open-format zarr v3
   (``python -m dynobs.data import DIR --to X.zarr``: streamed one time chunk at a time,
   Blosc LZ4, sealed with its content id);
-* ``pod memmap``: the POD stage as ``pipeline.get_pod`` runs it on today's store: the 1500
+* ``pod memmap``: the POD stage as ``stages.get_pod`` runs it on today's store: the 1500
   snapshots of the basis gathered from the memmap, ``compute_pod`` (k = 90, 100 kept), and the
   projection of all 9,000 learning snapshots (Eq. 4.2a);
 * ``pod zarr``: the same from the zarr dataset read by ``open_zarr`` (every chunk decompressed

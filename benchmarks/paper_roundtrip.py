@@ -4,7 +4,7 @@ The learning and testing datasets of the paper grid (read from ``--cache``, neve
 this script links them into its own cache under ``--out``) are exported to zarr
 (``export_zarr``), and the stages of the observer task (POD, identification, validation on
 the testing run; the oracle is left out: it needs the flow's noise responses, which a file
-does not have) run on both: natively through ``pipeline.get_datasets``, and through the file
+does not have) run on both: natively through ``stages.get_datasets``, and through the file
 source (``solver=file``). Prints both FIT_E and their difference, and the export times.
 
     python benchmarks/paper_roundtrip.py [--cache /work/cache] [--out outputs/bench]
@@ -27,7 +27,8 @@ from hydra import compose, initialize_config_dir  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
 from dynobs import observer as obs  # noqa: E402
-from dynobs import pipeline as P  # noqa: E402
+from dynobs import stages as P  # noqa: E402
+from dynobs.tasks import observer as T_obs
 from dynobs import validation as val  # noqa: E402
 from dynobs.config import make_plan, register_configs  # noqa: E402
 from dynobs.data.open_format import export_zarr  # noqa: E402

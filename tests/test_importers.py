@@ -11,7 +11,8 @@ import pytest
 import xarray as xr
 from omegaconf import OmegaConf
 
-from dynobs import pipeline as P
+from dynobs import stages as P
+from dynobs.tasks import observer as T_obs
 from dynobs.config import make_plan
 from dynobs.data.check import check_dataset
 from dynobs.data.importers import ImportFailure, import_file
@@ -53,7 +54,7 @@ def identify(path, tmp_path, *short):
     parts = short or ("solver.split=2000", "data.learn_duration=1900")
     cfg = _cfg(tmp_path / "cache", "solver=file", f"solver.path={path}", "solver.sensor=s", "solver.cp=cp",
                "ident.section=0", *parts)
-    return P.run_observer_task(cfg, make_plan(cfg)).metrics["fit_energy"]
+    return T_obs.run(cfg, make_plan(cfg)).metrics["fit_energy"]
 
 
 #: a record of 1850 time units (3701 samples): learning 1100, testing 700

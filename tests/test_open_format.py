@@ -10,7 +10,8 @@ import pytest
 import xarray as xr
 from omegaconf import OmegaConf
 
-from dynobs import pipeline as P
+from dynobs import stages as P
+from dynobs.tasks import observer as T_obs
 from dynobs.config import make_plan
 from dynobs.data import DamagedEntry
 from dynobs.data.check import check_dataset
@@ -32,7 +33,7 @@ def gl(tmp_path_factory):
     cfg = _cfg(root / "cache", "solver=ginzburg_landau")
     plan = make_plan(cfg)
     learn, test = P.get_datasets(cfg, plan, root / "cache")
-    fit = P.run_observer_task(cfg, plan).metrics["fit_energy"]
+    fit = T_obs.run(cfg, plan).metrics["fit_energy"]
     meta = {"sensor_x": {"s": cfg.solver.x_s, "cp": cfg.solver.x_cp}}
     for name, ds in (("learn", learn), ("test", test)):
         export_zarr(dataclasses.replace(ds, meta={**ds.meta, **meta}), root / f"{name}.zarr")
@@ -42,7 +43,7 @@ def gl(tmp_path_factory):
 def _file_run(root, learn, test, *extra):
     cfg = _cfg(root / "cache", "solver=file", f"solver.path={learn}", f"solver.path_test={test}",
                "solver.sensor=s", "solver.cp=cp", *extra)
-    return P.run_observer_task(cfg, make_plan(cfg)).metrics
+    return T_obs.run(cfg, make_plan(cfg)).metrics
 
 
 def test_round_trip_is_exact_and_readable_by_xarray(gl):
@@ -148,7 +149,7 @@ def test_one_record_split_in_two(gl):
     lr, te = P.get_datasets(cfg, plan, root / "cache")
     assert te.t[0] == 0.0 and np.array_equal(te.s, learn.s[4000 : 4000 + plan.n_test])
     assert lr.content_id != te.content_id
-    assert P.run_observer_task(cfg, plan).metrics["fit_energy"] > 90.0
+    assert T_obs.run(cfg, plan).metrics["fit_energy"] > 90.0
 
 
 def test_file_source_config_errors_name_the_key(gl, tmp_path):
