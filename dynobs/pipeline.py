@@ -32,6 +32,7 @@ from . import ident as ident_mod
 from . import observer as obs
 from . import oracle as oracle_mod
 from . import pod as pod_mod
+from . import pod_chunked
 from . import validation as val
 from .config import Plan, RunConfig, make_plan
 from .data import Dataset, cached_dataset, cached_entry, config_hash, publish, write_json_atomic
@@ -172,6 +173,11 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     n_keep = min(max(p.k, 100), p.n_snap_pod)
 
     def compute() -> PODResult:
+        if (p.backend, p.method) != ("memory", "exact"):  # chunked: dask and/or randomised (dynobs.pod_chunked)
+            rows = slice(plan.pod_i0, plan.pod_i0 + plan.pod_stride * p.n_snap_pod, plan.pod_stride)
+            basis, (Y_l, Y_t), _ = pod_chunked.run_pod(p, learn.snapshot_data, rows, [test.snapshot_data],
+                                                       learn.weights, n_keep=n_keep, show_progress=cfg.progress)
+            return PODResult(basis, Y_l, Y_t)
         idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
         X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
         with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
@@ -183,7 +189,7 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     if learn.content_id is None or test.content_id is None:  # datasets not from a store: nothing to key by
         return compute().truncate(p.k)
     key = {"learn": learn.content_id, "test": test.content_id, "n_snap_pod": p.n_snap_pod, "dt": p.dt,
-           "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT}
+           "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT, **pod_chunked.cache_key(p)}
     return cached_pod(cache_root / "pod" / f"pod-{config_hash(key)}", key, compute, learn.weights, p.k)
 
 
@@ -310,7 +316,7 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
     with timer("data"):
         log.info("datasets (cached under %s)", cache_root / "datasets")
         learn, test = get_datasets(cfg, plan, cache_root)
-    with timer("pod"):
+    with timer("pod"), pod_chunked.PeakMemory() as pod_memory:
         log.info("POD of %d snapshots, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
         pr = get_pod(cfg, plan, learn, test, cache_root)
     log.info("identification (order %d, %s) and validation", plan.order, cfg.ident.method)
@@ -328,6 +334,7 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
         finite = bool(np.all(np.isfinite(v.Y_est[:, plan.val_i0:])))
         # a diverged observer: non-finite estimate or an unstable A~_s (it would diverge on a longer record)
         m["status"] = "ok" if finite and rho_s < 1.0 else "diverged"
+        m.update({**pod_memory.metrics("pod"), **pr.pod.info})  # peak RSS; how a fresh POD was computed
         m.update({
             "pod_energy_10": pr.pod.energy_fraction(10),
             "rho_A_s": rho_s,

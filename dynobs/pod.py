@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Optional
 
 import numpy as np
 import scipy.linalg as sla
@@ -34,6 +35,10 @@ from .checks import require_finite
 from .solver.spectral import trapezoid_weights
 
 log = logging.getLogger(__name__)
+
+BACKENDS = ("memory", "dask")  #: ``pod.backend``
+METHODS = ("exact", "randomized")  #: ``pod.method``
+SCHEDULERS = ("threads", "distributed")  #: ``pod.scheduler``
 
 
 @dataclass
@@ -45,10 +50,36 @@ class PODConfig:
     t_start: float = 2500.0  #: time of the first one in the learning run
     k: int = 90  #: modes kept (the observer's order)
     chunk: int = 8192  #: grid points per chunk when accumulating X^T W X
+    backend: str = "memory"  #: memory (numpy, one process) | dask (chunked tasks, out of core)
+    method: str = "exact"  #: exact (method of snapshots) | randomized (range finder, leading k modes)
+    scheduler: str = "threads"  #: dask scheduler: threads (local, pod.workers threads) | distributed
+    cluster: Optional[str] = None  #: address of a running dask.distributed scheduler; null: a LocalCluster
+    workers: int = 2  #: threads of the local scheduler or of the LocalCluster
+    block: int = 65536  #: grid points (time instants when projecting) per dask task
+    oversampling: int = 10  #: randomized: extra columns of the range finder beyond k
+    power_iterations: int = 1  #: randomized: subspace iterations with X^T W X
+    seed: int = 0  #: randomized: seed of the Gaussian test matrix
+    compare_exact: bool = True  #: randomized: also compute the exact POD and report the error in the metrics
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``pod.*`` key of an invalid value."""
         require_finite(self, "pod")
+        choices = {"backend": BACKENDS, "method": METHODS, "scheduler": SCHEDULERS}
+        for key, allowed in choices.items():
+            if getattr(self, key) not in allowed:
+                raise ValueError(f"pod.{key}={getattr(self, key)!r} is not one of {', '.join(allowed)}")
+        for key in ("workers", "block"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"pod.{key}={getattr(self, key)} must be >= 1")
+        if self.oversampling < 0 or self.power_iterations < 0:
+            raise ValueError(f"pod.oversampling={self.oversampling} and pod.power_iterations="
+                             f"{self.power_iterations} must be >= 0")
+        if self.backend != "dask" and (self.scheduler != "threads" or self.cluster is not None):
+            raise ValueError(f"pod.scheduler={self.scheduler!r} / pod.cluster={self.cluster!r} need "
+                             f"pod.backend=dask (received pod.backend={self.backend!r})")
+        if self.cluster is not None and self.scheduler != "distributed":
+            raise ValueError(f"pod.cluster={self.cluster!r} needs pod.scheduler=distributed "
+                             f"(received {self.scheduler!r})")
         if self.n_snap_pod < 2:
             raise ValueError(f"pod.n_snap_pod={self.n_snap_pod} must be >= 2")
         if not (math.isfinite(self.dt) and self.dt > 0):
@@ -75,11 +106,19 @@ class POD:
     eigenvalues : ndarray, shape (m,)
         All eigenvalues of the correlation matrix K, decreasing (energy per mode).
     weights : ndarray, shape (n_space,)
+    total_energy : float, optional
+        Trace of K, when ``eigenvalues`` holds only the leading ones (randomised POD);
+        None: the sum of ``eigenvalues``.
+    info : mapping
+        How it was computed (metrics of :func:`dynobs.pod_chunked.run_pod`: peak memory,
+        the error of a randomised POD); not stored by caches.
     """
 
     modes: np.ndarray
     eigenvalues: np.ndarray
     weights: np.ndarray
+    total_energy: float | None = None
+    info: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def k(self) -> int:
@@ -88,12 +127,13 @@ class POD:
     def energy_fraction(self, n: int) -> float:
         """Fraction of the snapshot energy in the first ``n`` modes."""
         lam = np.clip(self.eigenvalues, 0.0, None)
-        return float(lam[:n].sum() / lam.sum())
+        total = lam.sum() if self.total_energy is None else self.total_energy
+        return float(lam[:n].sum() / total)
 
     def truncate(self, k: int) -> POD:
         if k > self.k:
             raise ValueError(f"pod.k={k} exceeds the {self.k} modes computed")
-        return POD(self.modes[:, :k], self.eigenvalues, self.weights)
+        return POD(self.modes[:, :k], self.eigenvalues, self.weights, self.total_energy, self.info)
 
 
 def compute_pod(
@@ -149,6 +189,32 @@ def compute_pod(
             progress(min(chunk, n_space - i))
     K = np.triu(K) + np.triu(K, 1).T
     K /= m
+    lam, T = modes_from_gram(K, k, n_keep)
+    k = T.shape[1]
+    Phi = np.empty((n_space, k))
+    for i in range(0, n_space, chunk):
+        Phi[i : i + chunk] = np.asarray(X[i : i + chunk], dtype=np.float64) @ T
+    return POD(fix_signs(Phi), lam, weights)
+
+
+def modes_from_gram(K: np.ndarray, k: int, n_keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 2-3 of :func:`compute_pod`: eigenvalues of K and the map T with Phi = X T.
+
+    Parameters
+    ----------
+    K : ndarray, shape (m, m)
+        The symmetric correlation matrix X^T W X / m.
+    k, n_keep : int
+        As in :func:`compute_pod`.
+
+    Returns
+    -------
+    lam : ndarray, shape (m,)
+        All eigenvalues, decreasing.
+    T : ndarray, shape (m, k')
+        V_i / sqrt(m lambda_i) for the k' >= k modes kept.
+    """
+    m = K.shape[0]
     lam, V = np.linalg.eigh(K)
     order = np.argsort(lam)[::-1]
     lam, V = lam[order], V[:, order]
@@ -160,13 +226,14 @@ def compute_pod(
     if n_keep is not None and n_keep > k:
         rank = int(np.sum(lam > lam[0] * 1e-13))
         k = max(k, min(n_keep, rank, m))
-    T = V[:, :k] / np.sqrt(m * lam[:k])  # step 3: Phi = X T
-    Phi = np.empty((n_space, k))
-    for i in range(0, n_space, chunk):
-        Phi[i : i + chunk] = np.asarray(X[i : i + chunk], dtype=np.float64) @ T
-    idx = np.argmax(np.abs(Phi), axis=0)  # step 4: deterministic signs
-    Phi *= np.sign(Phi[idx, np.arange(k)])
-    return POD(Phi, lam, weights)
+    return lam, V[:, :k] / np.sqrt(m * lam[:k])  # step 3: Phi = X T
+
+
+def fix_signs(Phi: np.ndarray) -> np.ndarray:
+    """Step 4 of :func:`compute_pod`: each mode's entry of largest magnitude made positive (in place)."""
+    idx = np.argmax(np.abs(Phi), axis=0)
+    Phi *= np.sign(Phi[idx, np.arange(Phi.shape[1])])
+    return Phi
 
 
 def project(pod: POD, V: np.ndarray) -> np.ndarray:

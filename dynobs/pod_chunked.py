@@ -1,0 +1,507 @@
+"""POD over a chunked snapshot store, never holding the snapshots in memory (§4.2 of [1]).
+
+The snapshots come from any 2-D array that can be sliced: a zarr array, a dask array, a
+numpy memmap or an in-memory array, time-major ``(n_time, n_space)`` (the layout of a
+dataset store) or space-major ``(n_space, n_time)`` (``layout="space"``). The work is
+cut into tasks over blocks of ``block`` grid points (``block`` time instants for the
+projection); a *runner* executes a batch of tasks at a time: :class:`SerialRunner` here,
+or a dask scheduler (:class:`dynobs.pod_dask.DaskRunner`: local threads or a
+``dask.distributed`` cluster). A batch is what a progress bar counts and what bounds
+the memory: ``2 * n_workers`` blocks in flight.
+
+Exact POD (:func:`compute_pod_chunked`), the algorithm of :func:`dynobs.pod.compute_pod`:
+
+1. K = X^T W X / m accumulated block by block in space (each task: dsyrk over chunks of
+   ``chunk`` grid points, float64, as the in-memory path), the partial sums added;
+2. eigenpairs of K and signs exactly as :func:`dynobs.pod.modes_from_gram` and
+   :func:`dynobs.pod.fix_signs`;
+3. Phi = X T, block by block in space.
+
+Randomised POD (:func:`randomized_pod`), Halko, Martinsson & Tropp (2011) Alg. 4.4 on
+A = W^{1/2} X (n_space x m) with l = k + oversampling columns, in O(n_space m l):
+
+1. Y = A^T Omega (m x l), Omega Gaussian, drawn block by block from seeds of ``rng``;
+   Q = qr(Y);
+2. ``power_iterations`` times: Y = A^T (A Q), Q = qr(Y) (one pass over the data each);
+3. Rayleigh-Ritz in the same pass as the modes' data: P = A Q (n_space x l, kept),
+   G = P^T P / m = Q^T K Q, G = U diag(lambda) U^T;
+4. time eigenvectors V = Q U, modes Phi = W^{-1/2} P U diag(m lambda)^{-1/2}, signs as step 2.
+
+Projection (:func:`project_chunked`): Y = Phi^T W V (Eq. 4.2a) block by block in time.
+
+References
+----------
+[1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
+Halko, Martinsson & Tropp, SIAM Review 53 (2011), "Finding structure with randomness".
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import resource
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from .pod import POD, PODConfig, fix_signs, modes_from_gram
+from .progress import progress
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[int], None] | None
+
+
+# ---- sources and blocks --------------------------------------------------------------------------
+
+
+class MemmapSource:
+    """A read-only contiguous memmap (or view of one) that pickles as its file name and offset,
+    for tasks sent to other processes."""
+
+    def __init__(self, mm: np.memmap) -> None:
+        root = mm
+        while isinstance(root.base, np.ndarray):
+            root = root.base
+        if getattr(root, "filename", None) is None or not (mm.flags.c_contiguous or mm.flags.f_contiguous):
+            raise ValueError(f"not a contiguous view of a file-backed memmap: shape {mm.shape}, strides {mm.strides}")
+        self.filename, self.dtype = str(root.filename), mm.dtype
+        self.offset = int(root.offset) + (mm.ctypes.data - root.ctypes.data)
+        self.shape, self.ndim = tuple(mm.shape), mm.ndim
+        self.order = "C" if mm.flags.c_contiguous else "F"
+        self._mm: np.memmap | None = None
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        if self._mm is None:
+            self._mm = np.memmap(self.filename, self.dtype, "r", self.offset, self.shape, self.order)
+        return self._mm[key]
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_mm": None}
+
+
+def as_source(snapshots: Any) -> Any:
+    """The array tasks read from: a memmap wrapped in :class:`MemmapSource`, others as they are."""
+    if isinstance(snapshots, np.memmap) and (snapshots.flags.c_contiguous or snapshots.flags.f_contiguous):
+        return MemmapSource(snapshots)
+    return snapshots
+
+
+@dataclass(frozen=True)
+class Block:
+    """A lazy block ``source[rows, cols]`` of the time-major matrix (read inside a task)."""
+
+    source: Any
+    rows: slice
+    cols: slice
+    space_major: bool  #: source is (n_space, n_time): read source[cols, rows].T
+
+    def read(self) -> np.ndarray:
+        if self.space_major:
+            return np.asarray(self.source[self.cols, self.rows]).T
+        return np.asarray(self.source[self.rows, self.cols])
+
+
+def _is_dask(x: Any) -> bool:
+    return hasattr(x, "dask") and hasattr(x, "chunks")
+
+
+def _block(source: Any, rows: slice, cols: slice, space_major: bool) -> Any:
+    """A block argument of a task: a dask array slice (the runner computes it as a dependency),
+    an in-memory slice (pickled alone), or a :class:`Block` read inside the task."""
+    if _is_dask(source) or (isinstance(source, np.ndarray) and not isinstance(source, np.memmap)):
+        return source[cols, rows].T if space_major else source[rows, cols]
+    return Block(source, rows, cols, space_major)
+
+
+def _read(b: Any) -> np.ndarray:
+    return b.read() if isinstance(b, Block) else np.asarray(b)
+
+
+def _shape(snapshots: Any, layout: str) -> tuple[int, int]:
+    """(n_time, n_space) of ``snapshots`` in ``layout`` ("time": (n_time, n_space); "space": transposed)."""
+    if layout not in ("time", "space"):
+        raise ValueError(f"layout={layout!r} is not one of time, space")
+    if len(snapshots.shape) != 2:
+        raise ValueError(f"snapshots must be 2-D (n_time, n_space) or (n_space, n_time), "
+                         f"received shape {tuple(snapshots.shape)}")
+    n0, n1 = (int(n) for n in snapshots.shape)
+    return (n0, n1) if layout == "time" else (n1, n0)
+
+
+def _slices(n: int, step: int) -> list[slice]:
+    return [slice(i, min(i + step, n)) for i in range(0, n, step)]
+
+
+# ---- runners ------------------------------------------------------------------------------------
+
+
+class SerialRunner:
+    """Runs the tasks of a batch one after the other in this process."""
+
+    n_workers = 1
+
+    def map(self, fn: Callable[..., Any], args: Sequence[tuple]) -> list[Any]:
+        return [fn(*(_read(a) if isinstance(a, Block) else a for a in arg)) for arg in args]
+
+
+def _batches(items: list, runner: Any) -> list[list]:
+    n = 2 * max(1, int(runner.n_workers))
+    return [items[i : i + n] for i in range(0, len(items), n)]
+
+
+# ---- the tasks (pure functions of one block) -------------------------------------------------------
+
+
+def _weighted(B: np.ndarray, sw: np.ndarray) -> np.ndarray:
+    """float64 W^{1/2}-weighted copy of a time-major block (m, c) (as the in-memory path rounds)."""
+    return np.asarray(B, dtype=np.float64) * sw
+
+
+def gram_task(B: Any, sw: np.ndarray, chunk: int) -> np.ndarray:
+    """Upper triangle of sum over the block's columns of (W^{1/2} B)(W^{1/2} B)^T, shape (m, m)."""
+    B = _read(B)
+    K = np.zeros((B.shape[0], B.shape[0]))
+    for c in _slices(B.shape[1], chunk):
+        Bs = _weighted(B[:, c], sw[c])
+        if Bs.flags.f_contiguous:  # K += Bs Bs^T without a transposing copy
+            K = sla.blas.dsyrk(1.0, Bs, beta=1.0, c=K, trans=0, lower=0, overwrite_c=1)
+        else:
+            K = sla.blas.dsyrk(1.0, Bs.T, beta=1.0, c=K, trans=1, lower=0, overwrite_c=1)
+    return K
+
+
+def modes_task(B: Any, T: np.ndarray, chunk: int) -> np.ndarray:
+    """Rows of Phi = X T for the block's grid points, shape (c, k)."""
+    B = _read(B)
+    out = np.empty((B.shape[1], T.shape[1]))
+    for c in _slices(B.shape[1], chunk):
+        out[c] = np.asarray(B[:, c], dtype=np.float64).T @ T
+    return out
+
+
+def sketch_task(B: Any, sw: np.ndarray, seed: int, l: int) -> tuple[np.ndarray, float]:
+    """(W^{1/2} B) Omega_b with a Gaussian Omega_b (c x l) of its own seed, and ||W^{1/2} B||_F^2."""
+    Bs = _weighted(_read(B), sw)
+    Omega = np.random.default_rng(seed).standard_normal((Bs.shape[1], l))
+    return Bs @ Omega, float(np.einsum("ij,ij->", Bs, Bs))
+
+
+def power_task(B: Any, sw: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """(W^{1/2} B)(W^{1/2} B)^T Q, shape (m, l): the block's part of m K Q."""
+    Bs = _weighted(_read(B), sw)
+    return Bs @ (Bs.T @ Q)
+
+
+def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """P_b = (W^{1/2} B)^T Q, shape (c, l): the block's rows of A Q."""
+    return _weighted(_read(B), sw).T @ Q
+
+
+def project_task(B: Any, WPhi: np.ndarray) -> np.ndarray:
+    """Coefficients of the block's snapshots, (W Phi)^T B^T, shape (k, t)."""
+    return WPhi.T @ np.asarray(_read(B), dtype=np.float64).T
+
+
+# ---- the drivers ----------------------------------------------------------------------------------
+
+
+def _check(snapshots: Any, weights: np.ndarray, k: int, layout: str, rows: slice | None):
+    n_time, n_space = _shape(snapshots, layout)
+    rows = slice(0, n_time) if rows is None else rows
+    m = len(range(*rows.indices(n_time)))
+    weights = np.asarray(weights, dtype=float)
+    if weights.shape != (n_space,):
+        raise ValueError(f"weights have shape {weights.shape}, expected ({n_space},)")
+    if np.any(weights <= 0):
+        raise ValueError("POD quadrature weights must be positive")
+    if not 1 <= k <= m:
+        raise ValueError(f"pod.k={k} must lie in [1, {m}] (the number of snapshots pod.n_snap_pod)")
+    return rows, m, n_space, weights
+
+
+def _space_pass(runner, fn, source, rows, n_space, block, space_major, extra, progress) -> list:
+    """Run ``fn(block, *extra(cols))`` over the space blocks, a batch at a time; results in order."""
+    out = []
+    for batch in _batches(_slices(n_space, block), runner):
+        out += runner.map(fn, [(_block(source, rows, c, space_major), *extra(c)) for c in batch])
+        if progress is not None:
+            progress(sum(c.stop - c.start for c in batch))
+    return out
+
+
+def compute_gram(snapshots: Any, weights: np.ndarray, *, layout: str = "time", rows: slice | None = None,
+                 block: int = 65536, chunk: int = 8192, runner: Any = None, progress: Progress = None) -> np.ndarray:
+    """K = X^T W X / m (step 1), accumulated block by block in space; shape (m, m)."""
+    rows, m, n_space, weights = _check(snapshots, weights, 1, layout, rows)
+    runner, source, sw = runner or SerialRunner(), as_source(snapshots), np.sqrt(weights)
+    K = np.zeros((m, m))
+    for batch in _batches(_slices(n_space, block), runner):
+        for part in runner.map(gram_task, [(_block(source, rows, c, layout == "space"), sw[c], chunk)
+                                           for c in batch]):
+            K += part
+        if progress is not None:
+            progress(sum(c.stop - c.start for c in batch))
+    K = np.triu(K) + np.triu(K, 1).T
+    return K / m
+
+
+def compute_pod_chunked(snapshots: Any, weights: np.ndarray, k: int, *, layout: str = "time",
+                        rows: slice | None = None, block: int = 65536, chunk: int = 8192,
+                        n_keep: int | None = None, runner: Any = None, progress: Progress = None) -> POD:
+    """Exact POD by the method of snapshots over a chunked store (steps 1-3 of the module).
+
+    Parameters
+    ----------
+    snapshots : array-like, shape (n_time, n_space) or (n_space, n_time)
+        zarr / dask / memmap / numpy array of snapshots, float32 or float64.
+    weights : ndarray, shape (n_space,)
+        Quadrature weights of the energy inner product (all > 0).
+    k, n_keep : int
+        As in :func:`dynobs.pod.compute_pod`.
+    layout : {"time", "space"}
+        "time": ``snapshots`` is (n_time, n_space); "space": (n_space, n_time).
+    rows : slice, optional
+        The snapshots (time instants) that build the basis; all by default.
+    block, chunk : int
+        Grid points per task, and per dsyrk call inside a task.
+    runner : SerialRunner or DaskRunner, optional
+    progress : callable(n_grid_points_done), optional
+        Called after each batch of blocks, in each of the two passes.
+
+    Returns
+    -------
+    POD
+        The same basis as :func:`dynobs.pod.compute_pod` on the same snapshots, to rounding.
+    """
+    rows, m, n_space, weights = _check(snapshots, weights, k, layout, rows)
+    runner = runner or SerialRunner()
+    K = compute_gram(snapshots, weights, layout=layout, rows=rows, block=block, chunk=chunk, runner=runner,
+                     progress=progress)
+    lam, T = modes_from_gram(K, k, n_keep)
+    del K
+    parts = _space_pass(runner, modes_task, as_source(snapshots), rows, n_space, block, layout == "space",
+                        lambda c: (T, chunk), progress)
+    return POD(fix_signs(np.concatenate(parts, axis=0)), lam, weights)
+
+
+def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.random.Generator,
+                   oversampling: int = 10, power_iterations: int = 1, layout: str = "time",
+                   rows: slice | None = None, block: int = 65536, runner: Any = None,
+                   progress: Progress = None) -> POD:
+    """Leading ``k`` POD modes by a randomised range finder in the energy inner product.
+
+    Halko-Martinsson-Tropp with ``power_iterations`` subspace iterations on
+    A = W^{1/2} X (steps 1-4 of the module): 2 + ``power_iterations`` passes over the
+    data and O(n_space m l) flops, l = k + ``oversampling``, against O(n_space m^2) for
+    the exact POD. The error falls like (lambda_{l+1} / lambda_k)^(power_iterations + 1/2).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Draws one seed per space block (the test matrix is the same whatever the runner).
+    Others as :func:`compute_pod_chunked`.
+
+    Returns
+    -------
+    POD
+        ``k`` modes; ``eigenvalues`` holds the l Ritz values (the leading ones are the
+        estimates of lambda_1..lambda_k) and ``total_energy`` the trace of K.
+    """
+    rows, m, n_space, weights = _check(snapshots, weights, k, layout, rows)
+    runner, source, sw = runner or SerialRunner(), as_source(snapshots), np.sqrt(weights)
+    l = min(k + oversampling, m)
+    cols = _slices(n_space, block)
+    seeds = dict(zip((c.start for c in cols), rng.integers(0, 2**63 - 1, size=len(cols)).tolist()))
+    parts = _space_pass(runner, sketch_task, source, rows, n_space, block, layout == "space",
+                        lambda c: (sw[c], seeds[c.start], l), progress)
+    Y = sum(p[0] for p in parts)
+    trace = sum(p[1] for p in parts) / m
+    for _ in range(power_iterations):
+        Q = np.linalg.qr(Y)[0]
+        Y = sum(_space_pass(runner, power_task, source, rows, n_space, block, layout == "space",
+                            lambda c: (sw[c], Q), progress))
+    Q = np.linalg.qr(Y)[0]
+    P = np.concatenate(_space_pass(runner, ritz_task, source, rows, n_space, block, layout == "space",
+                                   lambda c: (sw[c], Q), progress), axis=0)  # A Q, (n_space, l)
+    G = P.T @ P / m
+    lam, U = np.linalg.eigh((G + G.T) / 2)
+    order = np.argsort(lam)[::-1]
+    lam, U = lam[order], U[:, order]
+    if lam[k - 1] <= lam[0] * 1e-13:
+        raise ValueError(f"pod.k={k} exceeds the numerical rank of the snapshots (Ritz value {k} is "
+                         f"{lam[k - 1]:.3g} against {lam[0]:.3g} for the first); lower pod.k")
+    R = U[:, :k] / np.sqrt(m * lam[:k])
+    for c in _slices(n_space, 8192):  # Phi = W^{-1/2} P R, in place in the first k columns of P
+        P[c, :k] = (P[c] @ R) / sw[c, None]
+    return POD(fix_signs(P[:, :k]), lam, weights, total_energy=float(trace))
+
+
+def project_chunked(pod: POD, snapshots: Any, *, layout: str = "time", block: int = 256, runner: Any = None,
+                    progress: Progress = None) -> np.ndarray:
+    """POD coefficients Y = Phi^T W V of every snapshot (Eq. 4.2a), block by block in time.
+
+    Parameters
+    ----------
+    snapshots : array-like, shape (n_time, n_space) or (n_space, n_time)
+    block : int
+        Snapshots per task.
+
+    Returns
+    -------
+    Y : ndarray, shape (k, n_time)
+    """
+    n_time, n_space = _shape(snapshots, layout)
+    if n_space != pod.modes.shape[0]:
+        raise ValueError(f"snapshots hold {n_space} values each, the modes {pod.modes.shape[0]}")
+    runner, source = runner or SerialRunner(), as_source(snapshots)
+    WPhi = pod.modes * pod.weights[:, None]
+    everything = slice(0, n_space)
+    out = []
+    for batch in _batches(_slices(n_time, block), runner):
+        out += runner.map(project_task, [(_block(source, r, everything, layout == "space"), WPhi) for r in batch])
+        if progress is not None:
+            progress(sum(r.stop - r.start for r in batch))
+    return np.concatenate(out, axis=1)
+
+
+# ---- accuracy and memory --------------------------------------------------------------------------
+
+
+def compare_pod(approx: POD, exact: POD, k: int) -> dict[str, float]:
+    """Error of a POD against the exact one over the leading ``k`` modes.
+
+    Returns ``eig_rel_err_max`` (max_i |lambda~_i - lambda_i| / lambda_i), ``mode_err_max``
+    (max_i ||Phi~_i - Phi_i||_W after the sign convention; large inside near-degenerate
+    pairs, which may rotate) and ``subspace_sin`` (sine of the largest principal angle
+    between the two k-dimensional W-orthonormal mode spaces).
+    """
+    lam_a, lam_e = approx.eigenvalues[:k], exact.eigenvalues[:k]
+    sw = np.sqrt(exact.weights)[:, None]
+    A, E = approx.modes[:, :k] * sw, exact.modes[:, :k] * sw
+    s = np.linalg.svd(E.T @ A, compute_uv=False)
+    return {
+        "eig_rel_err_max": float(np.max(np.abs(lam_a - lam_e) / lam_e)),
+        "mode_err_max": float(np.max(np.linalg.norm(A - E, axis=0))),
+        "subspace_sin": float(np.sqrt(max(0.0, 1.0 - np.min(s) ** 2))),
+    }
+
+
+class PeakMemory:
+    """Peak resident memory of this process over a ``with`` block, in MB (10^6 bytes).
+
+    The kernel's high-water mark ``VmHWM`` is reset on entry through
+    ``/proc/self/clear_refs`` (Linux); where that is unavailable, ``peak_rss_mb`` is
+    the process' lifetime peak (``getrusage`` ``ru_maxrss``).
+    """
+
+    def __enter__(self) -> PeakMemory:
+        try:
+            Path("/proc/self/clear_refs").write_text("5")
+            self.reset = True
+        except OSError:
+            self.reset = False
+        self.start_rss_mb = _status_mb("VmRSS")
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        hwm = _status_mb("VmHWM")
+        maxrss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3  # kB on Linux
+        self.peak_rss_mb = hwm if self.reset and hwm is not None else maxrss
+
+    def metrics(self, stage: str = "pod") -> dict[str, float]:
+        return {f"{stage}_peak_rss_mb": float(self.peak_rss_mb), f"{stage}_start_rss_mb": float(self.start_rss_mb)}
+
+
+def _status_mb(key: str) -> float | None:
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) * 1024 / 1e6
+    except OSError:
+        pass
+    return None
+
+
+# ---- one POD stage, as a run configures it ------------------------------------------------------------
+
+
+def run_pod(p: PODConfig, learn: Any, rows: slice, tests: Sequence[Any], weights: np.ndarray, *,
+            n_keep: int | None = None, show_progress: bool = True, runner: Any = None):
+    """POD of ``learn[rows]`` and the coefficients of every snapshot of ``learn`` and ``tests``.
+
+    ``pod.backend`` picks the runner (memory: this process; dask: :mod:`dynobs.pod_dask`,
+    an optional dependency), ``pod.method`` the algorithm; with ``pod.method=randomized``
+    and ``pod.compare_exact`` the exact POD is computed too and its error reported.
+
+    Parameters
+    ----------
+    p : PODConfig
+    learn, tests : arrays, shape (n_time, n_space)
+        Time-major snapshots (a dataset's ``snapshot_data``: memmap, zarr or dask array).
+    rows : slice
+        The learning snapshots that build the basis.
+    weights : ndarray, shape (n_space,)
+    runner : optional
+        A runner to use instead of the one ``pod.backend`` names.
+
+    Returns
+    -------
+    pod : POD
+    Y : list of ndarray, shapes (n_keep', n_time) of ``learn`` then of each of ``tests``
+    metrics : dict
+        ``pod_peak_rss_mb``, ``pod_start_rss_mb``, ``pod_seconds_basis``, ``pod_method``,
+        ``pod_backend`` and, for a randomised POD compared with the exact one,
+        ``pod_rand_eig_rel_err_max``, ``pod_rand_mode_err_max``, ``pod_rand_subspace_sin``.
+    """
+    if runner is None and p.backend == "dask":
+        from . import pod_dask  # dask is the optional `dask` dependency: imported only when asked for
+
+        with pod_dask.open_runner(p) as r:
+            return run_pod(p, learn, rows, tests, weights, n_keep=n_keep, show_progress=show_progress, runner=r)
+    runner = runner or SerialRunner()
+    n_space = _shape(learn, "time")[1]
+    m = len(range(*rows.indices(learn.shape[0])))
+    passes = 2 if p.method == "exact" else 2 + p.power_iterations
+    metrics: dict[str, Any] = {"pod_method": p.method, "pod_backend": p.backend}
+    with PeakMemory() as mem:
+        t0 = time.perf_counter()
+        with progress(passes * n_space, f"POD ({p.method}, {p.backend})", unit="pt", enabled=show_progress,
+                      leave=False) as bar:
+            if p.method == "exact":
+                basis = compute_pod_chunked(learn, weights, p.k, rows=rows, block=p.block, chunk=p.chunk,
+                                            n_keep=n_keep, runner=runner, progress=bar.update)
+            else:
+                basis = randomized_pod(learn, weights, p.k, rng=np.random.default_rng(p.seed),
+                                       oversampling=p.oversampling, power_iterations=p.power_iterations,
+                                       rows=rows, block=p.block, runner=runner, progress=bar.update)
+        metrics["pod_seconds_basis"] = time.perf_counter() - t0
+        if p.method == "randomized" and p.compare_exact:
+            exact = compute_pod_chunked(learn, weights, p.k, rows=rows, block=p.block, chunk=p.chunk,
+                                        runner=runner)
+            metrics.update({f"pod_rand_{k}": v for k, v in compare_pod(basis, exact, p.k).items()})
+            del exact
+        t_block = max(1, p.block * m // n_space)
+        Y = []
+        for data in (learn, *tests):
+            with progress(data.shape[0], "POD projection", unit="snap", enabled=show_progress, leave=False) as bar:
+                Y.append(project_chunked(basis, data, block=t_block, runner=runner, progress=bar.update))
+    metrics.update(mem.metrics("pod"))
+    log.info("POD (%s, %s): %.1f s, peak RSS %.0f MB", p.method, p.backend, metrics["pod_seconds_basis"],
+             metrics["pod_peak_rss_mb"])
+    return dataclasses.replace(basis, info=metrics), Y, metrics
+
+
+def cache_key(p: PODConfig) -> dict[str, Any]:
+    """What a POD cache entry must add to its key for ``pod``: nothing for the exact POD
+    (every backend gives the same basis to rounding), the method, its settings and k
+    for the randomised one."""
+    if p.method == "exact":
+        return {}
+    return {"method": p.method, "k": p.k, "oversampling": p.oversampling,
+            "power_iterations": p.power_iterations, "seed": p.seed}
