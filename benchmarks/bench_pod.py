@@ -34,6 +34,11 @@ the W-norm error of each mode after sign alignment, and sin of the largest
 principal angle between the two 90-dimensional mode subspaces (insensitive to
 rotations inside near-degenerate pairs, which travelling waves produce).
 
+``--out-of-core`` runs instead the out-of-core benchmark of :mod:`_pod_ooc` (a 20 GB zarr
+store of a 3-D travelling wave packet: exact chunked POD on dask against the in-memory
+path's flop rate, randomised POD against the exact one; its own options follow, e.g.
+``--out-of-core --nx 20`` for a 2 GB case).
+
 Run: ``python benchmarks/bench_pod.py`` (~2.5 minutes, the SVD reference alone
 ~65 s; ``--quick`` for a 300 x 19,200 case in ~20 s; ``--profile`` adds ~3
 minutes: a step-by-step profile of ``compute_pod`` and end-to-end variants from
@@ -373,6 +378,10 @@ def compare(lam, modes_path, lam_ref, modes_ref, w) -> dict:
 
 
 def main() -> None:
+    if "--out-of-core" in sys.argv:
+        import _pod_ooc
+
+        return _pod_ooc.main([x for x in sys.argv[1:] if x != "--out-of-core"])
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--profile", action="store_true", help="also profile compute_pod and its prototypes (~2 min)")

@@ -185,22 +185,35 @@ def modes_task(B: Any, T: np.ndarray, chunk: int) -> np.ndarray:
     return out
 
 
-def sketch_task(B: Any, sw: np.ndarray, seed: int, l: int) -> tuple[np.ndarray, float]:
+def sketch_task(B: Any, sw: np.ndarray, seed: int, l: int, chunk: int) -> tuple[np.ndarray, float]:
     """(W^{1/2} B) Omega_b with a Gaussian Omega_b (c x l) of its own seed, and ||W^{1/2} B||_F^2."""
-    Bs = _weighted(_read(B), sw)
-    Omega = np.random.default_rng(seed).standard_normal((Bs.shape[1], l))
-    return Bs @ Omega, float(np.einsum("ij,ij->", Bs, Bs))
+    B = _read(B)
+    Omega = np.random.default_rng(seed).standard_normal((B.shape[1], l)) * sw[:, None]
+    Y, energy = np.zeros((B.shape[0], l)), 0.0
+    for c in _slices(B.shape[1], chunk):
+        Bc = np.asarray(B[:, c], dtype=np.float64)
+        Y += Bc @ Omega[c]
+        energy += float(np.einsum("ij,ij,j->", Bc, Bc, sw[c] ** 2))
+    return Y, energy
 
 
-def power_task(B: Any, sw: np.ndarray, Q: np.ndarray) -> np.ndarray:
+def power_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int) -> np.ndarray:
     """(W^{1/2} B)(W^{1/2} B)^T Q, shape (m, l): the block's part of m K Q."""
-    Bs = _weighted(_read(B), sw)
-    return Bs @ (Bs.T @ Q)
+    B = _read(B)
+    Y = np.zeros_like(Q)
+    for c in _slices(B.shape[1], chunk):
+        Bc = np.asarray(B[:, c], dtype=np.float64)
+        Y += Bc @ ((Bc.T @ Q) * (sw[c, None] ** 2))
+    return Y
 
 
-def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray) -> np.ndarray:
+def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int) -> np.ndarray:
     """P_b = (W^{1/2} B)^T Q, shape (c, l): the block's rows of A Q."""
-    return _weighted(_read(B), sw).T @ Q
+    B = _read(B)
+    P = np.empty((B.shape[1], Q.shape[1]))
+    for c in _slices(B.shape[1], chunk):
+        P[c] = (np.asarray(B[:, c], dtype=np.float64).T @ Q) * sw[c, None]
+    return P
 
 
 def project_task(B: Any, WPhi: np.ndarray) -> np.ndarray:
@@ -225,11 +238,18 @@ def _check(snapshots: Any, weights: np.ndarray, k: int, layout: str, rows: slice
     return rows, m, n_space, weights
 
 
-def _space_pass(runner, fn, source, rows, n_space, block, space_major, extra, progress) -> list:
-    """Run ``fn(block, *extra(cols))`` over the space blocks, a batch at a time; results in order."""
+def _space_pass(runner, fn, source, rows, n_space, block, space_major, extra, progress,
+                into: np.ndarray | None = None) -> list:
+    """Run ``fn(block, *extra(cols))`` over the space blocks, a batch at a time: the results in
+    order, or written into the rows ``cols`` of ``into`` as each batch returns (no second copy)."""
     out = []
     for batch in _batches(_slices(n_space, block), runner):
-        out += runner.map(fn, [(_block(source, rows, c, space_major), *extra(c)) for c in batch])
+        res = runner.map(fn, [(_block(source, rows, c, space_major), *extra(c)) for c in batch])
+        if into is None:
+            out += res
+        else:
+            for c, r in zip(batch, res):
+                into[c] = r
         if progress is not None:
             progress(sum(c.stop - c.start for c in batch))
     return out
@@ -285,14 +305,15 @@ def compute_pod_chunked(snapshots: Any, weights: np.ndarray, k: int, *, layout: 
                      progress=progress)
     lam, T = modes_from_gram(K, k, n_keep)
     del K
-    parts = _space_pass(runner, modes_task, as_source(snapshots), rows, n_space, block, layout == "space",
-                        lambda c: (T, chunk), progress)
-    return POD(fix_signs(np.concatenate(parts, axis=0)), lam, weights)
+    Phi = np.empty((n_space, T.shape[1]))
+    _space_pass(runner, modes_task, as_source(snapshots), rows, n_space, block, layout == "space",
+                lambda c: (T, chunk), progress, into=Phi)
+    return POD(fix_signs(Phi), lam, weights)
 
 
 def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.random.Generator,
                    oversampling: int = 10, power_iterations: int = 1, layout: str = "time",
-                   rows: slice | None = None, block: int = 65536, runner: Any = None,
+                   rows: slice | None = None, block: int = 65536, chunk: int = 8192, runner: Any = None,
                    progress: Progress = None) -> POD:
     """Leading ``k`` POD modes by a randomised range finder in the energy inner product.
 
@@ -319,16 +340,17 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
     cols = _slices(n_space, block)
     seeds = dict(zip((c.start for c in cols), rng.integers(0, 2**63 - 1, size=len(cols)).tolist()))
     parts = _space_pass(runner, sketch_task, source, rows, n_space, block, layout == "space",
-                        lambda c: (sw[c], seeds[c.start], l), progress)
+                        lambda c: (sw[c], seeds[c.start], l, chunk), progress)
     Y = sum(p[0] for p in parts)
     trace = sum(p[1] for p in parts) / m
     for _ in range(power_iterations):
         Q = np.linalg.qr(Y)[0]
         Y = sum(_space_pass(runner, power_task, source, rows, n_space, block, layout == "space",
-                            lambda c: (sw[c], Q), progress))
+                            lambda c: (sw[c], Q, chunk), progress))
     Q = np.linalg.qr(Y)[0]
-    P = np.concatenate(_space_pass(runner, ritz_task, source, rows, n_space, block, layout == "space",
-                                   lambda c: (sw[c], Q), progress), axis=0)  # A Q, (n_space, l)
+    P = np.empty((n_space, l))  # A Q
+    _space_pass(runner, ritz_task, source, rows, n_space, block, layout == "space", lambda c: (sw[c], Q, chunk),
+                progress, into=P)
     G = P.T @ P / m
     lam, U = np.linalg.eigh((G + G.T) / 2)
     order = np.argsort(lam)[::-1]
@@ -412,7 +434,7 @@ class PeakMemory:
     def __exit__(self, *exc: Any) -> None:
         hwm = _status_mb("VmHWM")
         maxrss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3  # kB on Linux
-        self.peak_rss_mb = hwm if self.reset and hwm is not None else maxrss
+        self.peak_rss_mb = max(hwm, self.start_rss_mb) if self.reset and hwm is not None else maxrss
 
     def metrics(self, stage: str = "pod") -> dict[str, float]:
         return {f"{stage}_peak_rss_mb": float(self.peak_rss_mb), f"{stage}_start_rss_mb": float(self.start_rss_mb)}
@@ -479,7 +501,8 @@ def run_pod(p: PODConfig, learn: Any, rows: slice, tests: Sequence[Any], weights
             else:
                 basis = randomized_pod(learn, weights, p.k, rng=np.random.default_rng(p.seed),
                                        oversampling=p.oversampling, power_iterations=p.power_iterations,
-                                       rows=rows, block=p.block, runner=runner, progress=bar.update)
+                                       rows=rows, block=p.block, chunk=p.chunk, runner=runner,
+                                       progress=bar.update)
         metrics["pod_seconds_basis"] = time.perf_counter() - t0
         if p.method == "randomized" and p.compare_exact:
             exact = compute_pod_chunked(learn, weights, p.k, rows=rows, block=p.block, chunk=p.chunk,
