@@ -171,12 +171,14 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     """
     p = cfg.pod
     n_keep = min(max(p.k, 100), p.n_snap_pod)
+    fresh: dict[str, Any] = {}  # metrics of a chunked POD computed now (a cache entry does not keep them)
 
     def compute() -> PODResult:
         if (p.backend, p.method) != ("memory", "exact"):  # chunked: dask and/or randomised (dynobs.pod_chunked)
             rows = slice(plan.pod_i0, plan.pod_i0 + plan.pod_stride * p.n_snap_pod, plan.pod_stride)
-            basis, (Y_l, Y_t), _ = pod_chunked.run_pod(p, learn.snapshot_data, rows, [test.snapshot_data],
-                                                       learn.weights, n_keep=n_keep, show_progress=cfg.progress)
+            basis, (Y_l, Y_t), info = pod_chunked.run_pod(p, learn.snapshot_data, rows, [test.snapshot_data],
+                                                          learn.weights, n_keep=n_keep, show_progress=cfg.progress)
+            fresh.update(info)
             return PODResult(basis, Y_l, Y_t)
         idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
         X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
@@ -190,7 +192,8 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
         return compute().truncate(p.k)
     key = {"learn": learn.content_id, "test": test.content_id, "n_snap_pod": p.n_snap_pod, "dt": p.dt,
            "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT, **pod_chunked.cache_key(p)}
-    return cached_pod(cache_root / "pod" / f"pod-{config_hash(key)}", key, compute, learn.weights, p.k)
+    pr = cached_pod(cache_root / "pod" / f"pod-{config_hash(key)}", key, compute, learn.weights, p.k)
+    return dataclasses.replace(pr, pod=dataclasses.replace(pr.pod, info=fresh)) if fresh else pr
 
 
 def cached_pod(path: Path, key: dict, compute: Callable[[], PODResult], weights: np.ndarray, k: int) -> PODResult:
