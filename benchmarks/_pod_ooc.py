@@ -133,6 +133,18 @@ def make_store(case: Case, root: Path) -> tuple[Path, Path, Path]:
     return path, wpath, lpath
 
 
+class Columns:
+    """The first ``n`` columns (grid points) of a store, as a sliceable array."""
+
+    def __init__(self, z, n: int) -> None:
+        self.z, self.shape, self.dtype, self.ndim = z, (z.shape[0], n), z.dtype, 2
+
+    def __getitem__(self, key):
+        rows, cols = key
+        assert cols.stop <= self.shape[1]
+        return self.z[rows, cols]
+
+
 def flops_exact(n_space: int, m: int, k: int) -> float:
     return n_space * m * m + 2.0 * n_space * m * k
 
@@ -148,6 +160,7 @@ def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
     w = np.load(wpath)
     k, block = opts["k"], opts["block"]
     out: dict = {"status": "ok"}
+    cpu0 = time.process_time()
     if name == "inmem":
         n = opts["inmem_blocks"] * block
         X = np.asarray(z[:, :n])  # float32 in RAM, (m, n)
@@ -156,6 +169,9 @@ def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
         out["seconds"] = time.perf_counter() - t0
         out["n_space"] = n
     else:
+        if opts.get("space_blocks"):
+            z = Columns(z, min(z.shape[1], opts["space_blocks"] * block))
+            w = w[: z.shape[1]]
         runner = DaskRunner("threads", opts["workers"])
         t0 = time.perf_counter()
         if name == "exact":
@@ -168,9 +184,13 @@ def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
         mp = Path(result).with_suffix(".modes.npy")
         np.save(mp, pod.modes[:, :k])
         out["modes_path"] = str(mp)
+    out["cpu_seconds"] = time.process_time() - cpu0  # all threads of the process
     out["m"] = z.shape[0]
     out["eigenvalues"] = pod.eigenvalues[: k + 10].tolist()
+    out["load_avg"] = os.getloadavg()[0]
     Path(result).write_text(json.dumps(out))
+    (cm.OUT / "ooc_results").mkdir(parents=True, exist_ok=True)
+    (cm.OUT / "ooc_results" / f"{name}.json").write_text(json.dumps(out))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -178,6 +198,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--nx", type=int, default=Case.nx)
     ap.add_argument("--n-time", type=int, default=Case.n_time)
     ap.add_argument("--inmem-blocks", type=int, default=8, help="space blocks of the in-memory case")
+    ap.add_argument("--space-blocks", type=int, default=0,
+                    help="exact and randomized on the first N space blocks of the store only (0: all)")
     ap.add_argument("--power-iterations", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--skip", default="")
@@ -201,7 +223,7 @@ def main(argv: list[str] | None = None) -> None:
           f"zarr, chunks ({case.n_time}, {case.block}), {nbytes / 1e9:.1f} GB; made/reused in "
           f"{time.perf_counter() - t:.0f} s", flush=True)
     opts = {"k": case.k, "block": case.block, "workers": a.workers, "inmem_blocks": a.inmem_blocks,
-            "oversampling": 10, "power_iterations": a.power_iterations}
+            "oversampling": 10, "power_iterations": a.power_iterations, "space_blocks": a.space_blocks}
     res = {}
     for name in ("inmem", "exact", "randomized"):
         if name in a.skip.split(","):
@@ -228,7 +250,8 @@ def main(argv: list[str] | None = None) -> None:
 
 def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
     k = case.k
-    print(f"\n{'method':12s} {'n_space':>10s} {'seconds':>9s} {'GFLOP/s':>8s} {'peak RSS MB':>12s}")
+    print(f"\n{'method':12s} {'n_space':>10s} {'seconds':>9s} {'CPU s':>8s} {'GFLOP/s':>8s} {'GFLOP/CPU-s':>12s} "
+          f"{'peak RSS MB':>12s}")
     rate = {}
     for name, r in res.items():
         if r.get("status") != "ok":
@@ -237,18 +260,22 @@ def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
         fl = flops_exact(r["n_space"], r["m"], k)
         rate[name] = fl / r["seconds"] / 1e9
         shown = f"{rate[name]:8.2f}" if name != "randomized" else "     (-)"
-        print(f"{name:12s} {r['n_space']:>10,d} {r['seconds']:9.1f} {shown} {r['peak_rss_mb']:12.0f}")
+        cpu = r.get("cpu_seconds", float("nan"))
+        per_cpu = f"{fl / cpu / 1e9:12.2f}" if name != "randomized" else "         (-)"
+        print(f"{name:12s} {r['n_space']:>10,d} {r['seconds']:9.1f} {cpu:8.1f} {shown} {per_cpu} "
+              f"{r['peak_rss_mb']:12.0f}")
     if "inmem" in rate and "exact" in rate:
         print(f"exact chunked / in-memory flop rate: {rate['exact'] / rate['inmem']:.2f} (target >= 0.75)")
     if "exact" in res and res["exact"].get("status") == "ok":
         le = np.array(res["exact"]["eigenvalues"][:k])
-        print(f"exact vs analytic spectrum (float32 data): max rel err over {k} eigenvalues "
-              f"{np.max(np.abs(le - lam_exact[:k]) / lam_exact[:k]):.2e}")
+        if res["exact"]["n_space"] == case.n_space:
+            print(f"exact vs analytic spectrum (float32 data): max rel err over {k} eigenvalues "
+                  f"{np.max(np.abs(le - lam_exact[:k]) / lam_exact[:k]):.2e}")
         if "randomized" in res and res["randomized"].get("status") == "ok":
             lr = np.array(res["randomized"]["eigenvalues"][:k])
             Me = np.load(res["exact"]["modes_path"])
             Mr = np.load(res["randomized"]["modes_path"])
-            sw = np.sqrt(w)[:, None]
+            sw = np.sqrt(w[: Me.shape[0]])[:, None]
             s = np.linalg.svd((Me * sw).T @ (Mr * sw), compute_uv=False)
             print(f"randomized vs exact: max rel eigenvalue err {np.max(np.abs(lr - le) / le):.2e} (target 1e-6), "
                   f"sin of largest principal angle {np.sqrt(max(0.0, 1 - s.min() ** 2)):.2e}; time ratio "

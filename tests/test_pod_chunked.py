@@ -169,3 +169,19 @@ def test_importing_pod_loads_no_dask():
     code = "import sys, dynobs.pod, dynobs.pod_chunked; print(any(m.startswith('dask') for m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+@pytest.mark.slow
+def test_ginzburg_landau_run_is_the_same_through_the_dask_path(compose_cfg, tmp_path):
+    from dynobs.run import execute
+
+    fit = {}
+    for backend, extra in (("memory", []), ("dask", []), ("rand", ["pod.method=randomized"])):
+        overrides = ["solver=ginzburg_landau", f"pod.backend={'memory' if backend == 'memory' else 'dask'}",
+                     *extra, f"data.cache_dir={tmp_path / backend / 'cache'}",  # each computes its own POD
+                     f"tracking.results_table={tmp_path / backend / 'results'}", "progress=false"]
+        m = execute(compose_cfg(overrides), tmp_path / backend / "run", overrides)
+        fit[backend] = m["fit_energy"]
+        assert m["pod_peak_rss_mb"] > 0
+    assert fit["dask"] == pytest.approx(fit["memory"], rel=1e-10)
+    assert m["pod_rand_eig_rel_err_max"] < 1e-6 and m["pod_method"] == "randomized"
