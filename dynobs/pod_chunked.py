@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import resource
 import time
 from collections.abc import Callable, Sequence
@@ -61,8 +62,13 @@ Progress = Callable[[int], None] | None
 
 
 class MemmapSource:
-    """A read-only contiguous memmap (or view of one) that pickles as its file name and offset,
-    for tasks sent to other processes."""
+    """A contiguous memmap (or view of one), read by ``os.preadv`` into fresh arrays.
+
+    Blocks are read from the file into memory that is freed with the block, so the
+    process' resident memory stays that of the blocks in flight (pages of a mapping
+    would stay resident); it pickles as the file name and offset, for tasks sent to
+    other processes.
+    """
 
     def __init__(self, mm: np.memmap) -> None:
         root = mm
@@ -73,16 +79,32 @@ class MemmapSource:
         self.filename, self.dtype = str(root.filename), mm.dtype
         self.offset = int(root.offset) + (mm.ctypes.data - root.ctypes.data)
         self.shape, self.ndim = tuple(mm.shape), mm.ndim
-        self.order = "C" if mm.flags.c_contiguous else "F"
-        self._mm: np.memmap | None = None
+        self.order = "C" if mm.flags.c_contiguous or mm.ndim < 2 else "F"
 
     def __getitem__(self, key: Any) -> np.ndarray:
-        if self._mm is None:
-            self._mm = np.memmap(self.filename, self.dtype, "r", self.offset, self.shape, self.order)
-        return self._mm[key]
+        if self.ndim != 2 or not (isinstance(key, tuple) and len(key) == 2 and all(isinstance(k, slice) for k in key)):
+            mm = np.memmap(self.filename, self.dtype, "r", self.offset, self.shape, self.order)
+            return np.array(mm[key])
+        if self.order == "F":  # the transpose of a C-ordered (n1, n0) file
+            return self._read_c(self.shape[::-1], key[1], key[0]).T
+        return self._read_c(self.shape, key[0], key[1])
 
-    def __getstate__(self) -> dict:
-        return {**self.__dict__, "_mm": None}
+    def _read_c(self, shape: tuple[int, int], rows: slice, cols: slice) -> np.ndarray:
+        r = range(*rows.indices(shape[0]))
+        c0, c1, step = cols.indices(shape[1])
+        if step != 1:
+            return self._read_c(shape, rows, slice(c0, c1))[:, ::step]
+        out = np.empty((len(r), max(c1 - c0, 0)), self.dtype)
+        size = self.dtype.itemsize
+        fd = os.open(self.filename, os.O_RDONLY)
+        try:
+            for i, row in enumerate(r):
+                want = out[i].nbytes
+                if os.preadv(fd, [memoryview(out[i]).cast("B")], self.offset + (row * shape[1] + c0) * size) != want:
+                    raise OSError(f"short read from {self.filename} (row {row})")
+        finally:
+            os.close(fd)
+        return out
 
 
 def as_source(snapshots: Any) -> Any:
