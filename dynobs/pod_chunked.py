@@ -238,9 +238,13 @@ def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int) -> np.ndarray:
     return P
 
 
-def project_task(B: Any, WPhi: np.ndarray) -> np.ndarray:
-    """Coefficients of the block's snapshots, (W Phi)^T B^T, shape (k, t)."""
-    return WPhi.T @ np.asarray(_read(B), dtype=np.float64).T
+def project_task(B: Any, WPhi: np.ndarray, rows: int = 64) -> np.ndarray:
+    """Coefficients of the block's snapshots, (W Phi)^T B^T, shape (k, t), ``rows`` snapshots at a time."""
+    B = _read(B)
+    Y = np.empty((WPhi.shape[1], B.shape[0]))
+    for r in _slices(B.shape[0], rows):
+        Y[:, r] = WPhi.T @ np.asarray(B[r], dtype=np.float64).T
+    return Y
 
 
 # ---- the drivers ----------------------------------------------------------------------------------
