@@ -100,6 +100,8 @@ def make_store(case: Case, root: Path) -> tuple[Path, Path, Path]:
     import zarr
 
     path, wpath, lpath = root / "snapshots.zarr", root / "weights.npy", root / "eigenvalues_exact.npy"
+    if not 2 * case.n_waves < case.nx:
+        raise ValueError(f"--nx {case.nx} aliases the wavenumbers up to {case.n_waves} (needs nx > {2 * case.n_waves})")
     if (root / "done.json").exists() and json.loads((root / "done.json").read_text()) == asdict(case):
         return path, wpath, lpath
     shutil.rmtree(root, ignore_errors=True)
