@@ -32,7 +32,7 @@ from . import ident as ident_mod
 from . import observer as obs
 from . import oracle as oracle_mod
 from . import pod as pod_mod
-from . import pod_chunked
+from . import pod_run
 from . import validation as val
 from .config import Plan, RunConfig, make_plan
 from .data import Dataset, cached_dataset, cached_entry, config_hash, publish, write_json_atomic
@@ -174,9 +174,9 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     fresh: dict[str, Any] = {}  # metrics of a chunked POD computed now (a cache entry does not keep them)
 
     def compute() -> PODResult:
-        if (p.backend, p.method) != ("memory", "exact"):  # chunked: dask and/or randomised (dynobs.pod_chunked)
+        if (p.backend, p.method) != ("memory", "exact"):  # chunked: dask and/or randomised (dynobs.pod_run)
             rows = slice(plan.pod_i0, plan.pod_i0 + plan.pod_stride * p.n_snap_pod, plan.pod_stride)
-            basis, (Y_l, Y_t), info = pod_chunked.run_pod(p, learn.snapshot_data, rows, [test.snapshot_data],
+            basis, (Y_l, Y_t), info = pod_run.run_pod(p, learn.snapshot_data, rows, [test.snapshot_data],
                                                           learn.weights, n_keep=n_keep, show_progress=cfg.progress)
             fresh.update(info)
             return PODResult(basis, Y_l, Y_t)
@@ -191,7 +191,7 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     if learn.content_id is None or test.content_id is None:  # datasets not from a store: nothing to key by
         return compute().truncate(p.k)
     key = {"learn": learn.content_id, "test": test.content_id, "n_snap_pod": p.n_snap_pod, "dt": p.dt,
-           "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT, **pod_chunked.cache_key(p)}
+           "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT, **pod_run.cache_key(p)}
     pr = cached_pod(cache_root / "pod" / f"pod-{config_hash(key)}", key, compute, learn.weights, p.k)
     return dataclasses.replace(pr, pod=dataclasses.replace(pr.pod, info=fresh)) if fresh else pr
 
@@ -319,7 +319,7 @@ def run_observer_task(cfg: RunConfig, plan: Plan | None = None) -> ObserverResul
     with timer("data"):
         log.info("datasets (cached under %s)", cache_root / "datasets")
         learn, test = get_datasets(cfg, plan, cache_root)
-    with timer("pod"), pod_chunked.PeakMemory() as pod_memory:
+    with timer("pod"), pod_run.PeakMemory() as pod_memory:
         log.info("POD of %d snapshots, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
         pr = get_pod(cfg, plan, learn, test, cache_root)
     log.info("identification (order %d, %s) and validation", plan.order, cfg.ident.method)

@@ -110,7 +110,7 @@ class POD:
         Trace of K, when ``eigenvalues`` holds only the leading ones (randomised POD);
         None: the sum of ``eigenvalues``.
     info : mapping
-        How it was computed (metrics of :func:`dynobs.pod_chunked.run_pod`: peak memory,
+        How it was computed (metrics of :func:`dynobs.pod_run.run_pod`: peak memory,
         the error of a randomised POD); not stored by caches.
     """
 

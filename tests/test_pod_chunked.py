@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from dynobs.pod import PODConfig, compute_pod, project
-from dynobs.pod_chunked import (SerialRunner, compare_pod, compute_pod_chunked, project_chunked,
-                                randomized_pod, run_pod)
+from dynobs.pod_chunked import compare_pod, compute_pod_chunked, project_chunked, randomized_pod
+from dynobs.pod_run import run_pod
 
 dask = pytest.importorskip("dask")
 from dynobs.pod_dask import DaskRunner, open_runner, slurm_cluster  # noqa: E402
@@ -166,7 +166,7 @@ def test_slurm_cluster_is_composed_without_submitting():
 
 
 def test_importing_pod_loads_no_dask():
-    code = "import sys, dynobs.pod, dynobs.pod_chunked; print(any(m.startswith('dask') for m in sys.modules))"
+    code = "import sys, dynobs.pod, dynobs.pod_chunked, dynobs.pod_run; print(any(m.startswith('dask') for m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
 
