@@ -33,6 +33,7 @@ from . import ident as ident_mod
 from . import observer as obs
 from . import oracle as oracle_mod
 from . import pod as pod_mod
+from . import pod_run
 from . import validation as val
 from .config import Plan, RunConfig
 from .control.window import Window
@@ -191,8 +192,15 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     p = cfg.pod
     n_keep = min(max(p.k, POD_KEEP_MODES), p.n_snap_pod)
     idx = plan.pod_i0 + plan.pod_stride * np.arange(p.n_snap_pod)
+    fresh: dict[str, Any] = {}  # metrics of a chunked POD computed now (a cache entry does not keep them)
 
     def compute() -> PODResult:
+        if window is None and (p.backend, p.method) != ("memory", "exact"):  # chunked: dask and/or randomised
+            rows = slice(plan.pod_i0, plan.pod_i0 + plan.pod_stride * p.n_snap_pod, plan.pod_stride)
+            basis, (Y_l, Y_t), info = pod_run.run_pod(p, learn.snapshot_data, rows, [test.snapshot_data],
+                                                      learn.weights, n_keep=n_keep, show_progress=cfg.progress)
+            fresh.update(info)
+            return PODResult(basis, Y_l, Y_t)
         if window is None:
             X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
             with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
@@ -213,10 +221,12 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
     if window is not None:
         key["window"] = [int(i) for i in window.mask.nonzero()[0][[0, -1]]]
         key["control_window"] = None if window_range is None else list(window_range)
-    key.update({"n_snap_pod": p.n_snap_pod, "dt": p.dt, "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT})
+    key.update({"n_snap_pod": p.n_snap_pod, "dt": p.dt, "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT,
+                **(pod_run.cache_key(p) if window is None else {})})
     name = "pod" if window is None else "pod-control"
     weights = learn.weights if window is None else window.weights
-    return cached_pod(cache_root / "pod" / f"{name}-{config_hash(key)}", key, compute, weights, p.k)
+    pr = cached_pod(cache_root / "pod" / f"{name}-{config_hash(key)}", key, compute, weights, p.k)
+    return dataclasses.replace(pr, pod=dataclasses.replace(pr.pod, info=fresh)) if fresh else pr
 
 
 def cached_pod(path: Path, key: dict, compute: Callable[[], PODResult], weights: np.ndarray, k: int) -> PODResult:

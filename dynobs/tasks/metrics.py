@@ -64,8 +64,9 @@ OBSERVER = spec(
             "first_mode_at_sensor", "seconds_data", "seconds_pod", "seconds_ident", "seconds_validation",
             "seconds_oracle"),
     optional=(*IDENT_INFO, "sensor_rel_err_exact", "fit_energy_oracle", "fit_energy_oracle_full", "fit_mse_oracle",
-              "oracle_innovation_variance", "sensor_variance", "sensor_noise_G", "oracle_error", "oracle"),
-    patterns=IDENT_PATTERNS,
+              "oracle_innovation_variance", "sensor_variance", "sensor_noise_G", "oracle_error", "oracle",
+              "pod_peak_rss_mb", "pod_start_rss_mb", "pod_method", "pod_backend", "pod_seconds_basis"),
+    patterns=(*IDENT_PATTERNS, r"pod_rand_\w+"),
 )
 
 STABILITY = spec(

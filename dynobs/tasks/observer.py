@@ -20,6 +20,7 @@ import numpy as np
 from .. import ident as ident_mod
 from .. import observer as obs
 from .. import pod as pod_mod
+from .. import pod_run
 from .. import stages as S
 from .. import validation as val
 from ..config import Plan, RunConfig
@@ -77,7 +78,7 @@ def run(cfg: RunConfig, plan: Plan) -> ObserverResult:
     with timer("data"):
         log.info("datasets (cached under %s)", cache_root / "datasets")
         learn, test = S.get_datasets(cfg, plan, cache_root)
-    with timer("pod"):
+    with timer("pod"), pod_run.PeakMemory() as pod_memory:
         log.info("POD of %d snapshots, k = %d", cfg.pod.n_snap_pod, cfg.pod.k)
         pr = S.get_pod(cfg, plan, learn, test, cache_root)
     log.info("identification (order %d, %s) and validation", plan.order, cfg.ident.method)
@@ -96,6 +97,7 @@ def run(cfg: RunConfig, plan: Plan) -> ObserverResult:
         finite = bool(np.all(np.isfinite(v.Y_est[:, plan.val_i0:])))
         # a diverged observer: non-finite estimate or an unstable A~_s (it would diverge on a longer record)
         m["status"] = "ok" if finite and rho_s < 1.0 else "diverged"
+        m.update({**pod_memory.metrics("pod"), **pr.pod.info})  # peak RSS; how a fresh POD was computed
         m.update({
             "pod_energy_10": pr.pod.energy_fraction(10),
             "rho_A_s": rho_s,
