@@ -16,6 +16,10 @@ defaults:
   - _self_
 
 hydra:
+  callbacks:
+    # refuses a reused run directory; plans every multirun (sweep.json) and aggregates it at its end
+    dynobs:
+      _target_: dynobs.callbacks.DynobsCallback
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${experiment}_${solver.name}_${run_uid:}
   sweep:

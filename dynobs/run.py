@@ -131,6 +131,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     run time is recorded (``status: failed``, the traceback in ``error.txt`` and the
     log file) and re-raised; SIGTERM/SIGINT are recorded as ``status: killed``.
     """
+    from .data.atomic import write_json_atomic
     from .tracking.tables import json_value, process_start, run_row
 
     cfg, tree, plan = prepare(dcfg)
@@ -138,31 +139,31 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
         TASKS.update(_tasks())
     task = TASKS[cfg.task]
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    from .data.cache import write_json_atomic
-
-    row = run_row(tree, overrides, cfg.task)
-    ident = {"run_id": run_dir.name + "-" + secrets.token_hex(3), "run_dir": str(run_dir),
-             "host": socket.gethostname(), "pid": os.getpid(), "pid_start": process_start(os.getpid()),
-             "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    write_json_atomic(run_dir / "row.json", {**row, **ident})
-    write_json_atomic(run_dir / "metrics.json", {"status": "running", "host": ident["host"], "pid": ident["pid"],
-                                                 "pid_start": ident["pid_start"]})
-    stem = Path(cfg.tracking.results_table)
-    if table:
-        _append(stem, {**row, **ident, "status": "running"})
-    t0 = time.perf_counter()
-    metrics: dict[str, Any] = {}
     previous = signal.getsignal(signal.SIGTERM)
 
     def on_term(signum, frame):  # noqa: ARG001
         raise Killed("SIGTERM")
 
-    try:
+    try:  # before the first record, so that a kill at start-up is recorded too
         signal.signal(signal.SIGTERM, on_term)
     except ValueError:  # not the main thread
         previous = None
+    row = run_row(tree, overrides, cfg.task)
+    ident = {"run_id": run_dir.name + "-" + secrets.token_hex(3), "run_dir": str(run_dir),
+             "host": socket.gethostname(), "pid": os.getpid(), "pid_start": process_start(os.getpid()),
+             "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    stem = Path(cfg.tracking.results_table)
+    t0 = time.perf_counter()
+    metrics: dict[str, Any] = {}
+    started = False
     try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(run_dir / "row.json", {**row, **ident})
+        write_json_atomic(run_dir / "metrics.json", {"status": "running", "host": ident["host"], "pid": ident["pid"],
+                                                     "pid_start": ident["pid_start"]})
+        started = True
+        if table:
+            _append(stem, {**row, **ident, "status": "running"})
         result = task.run(cfg, plan) if task.plans else task.run(cfg)
         metrics = dict(result.metrics)
         metrics["status"] = metrics.get("status", "ok")
@@ -174,18 +175,20 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
         raise
     except BaseException as exc:
         metrics = {**metrics, "status": "failed", "error": _one_line(exc)}
-        (run_dir / "error.txt").write_text(traceback.format_exc())
+        if started:
+            (run_dir / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
         _traceback_to_log_file(exc)
         raise
     finally:
         if previous is not None:  # a second SIGTERM must not cut the final record short
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
-            metrics["seconds_total"] = time.perf_counter() - t0
-            clean = {k: json_value(v) for k, v in metrics.items()}
-            write_json_atomic(run_dir / "metrics.json", clean)
-            if table:
-                _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
+            if started:  # (killed before the run's first record: nothing to finish)
+                metrics["seconds_total"] = time.perf_counter() - t0
+                clean = {k: json_value(v) for k, v in metrics.items()}
+                write_json_atomic(run_dir / "metrics.json", clean)
+                if table:
+                    _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
@@ -218,16 +221,23 @@ def _job(dcfg) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
+    from .sweep_jobs import child_job, record_config_error
     from .tracking.tables import json_value
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
-    multirun = hc.mode == RunMode.MULTIRUN
+    if hc.mode == RunMode.MULTIRUN:  # each job of a sweep runs in a process of its own
+        from .sweep_jobs import run_sweep_job
+
+        return run_sweep_job(hc, run_dir, Path(str(dcfg.tracking.results_table)))
+    in_sweep = child_job() is not None
     try:
         metrics = execute(dcfg, run_dir, list(hc.overrides.task))
     except ConfigError as exc:
         print(f"config error: {exc}", file=sys.stderr)
-        if not multirun:
+        if in_sweep:  # the sweep lists the job with its error
+            record_config_error(run_dir, list(hc.overrides.task), f"config error: {exc}")
+        else:
             shutil.rmtree(run_dir, ignore_errors=True)
         raise SystemExit(2) from None
     except (Killed, KeyboardInterrupt):
@@ -235,8 +245,6 @@ def _job(dcfg) -> float | None:
         raise SystemExit(143) from None
     except BaseException as exc:
         print(f"run failed: {_one_line(exc)} (traceback in {run_dir / 'error.txt'})", file=sys.stderr)
-        if multirun:  # the other jobs go on; the sweep summary lists this one
-            return None
         raise SystemExit(1) from None
     summary = {k: v for k, v in metrics.items() if k.startswith(("fit_", "rho_", "re_crit", "status"))}
     log.info("metrics: %s", json.dumps({k: json_value(v) for k, v in summary.items()}))
@@ -244,57 +252,52 @@ def _job(dcfg) -> float | None:
     return metrics.get("fit_energy")
 
 
-def _compact_composition_errors() -> None:
-    """Report Hydra's composition errors (unknown key, wrong type) as one line, exit code 2.
+def _unknown_key_hint(key: str) -> str | None:
+    """The project's message for an unknown override key (the valid keys near it), or None."""
+    from .config import check_known_keys
 
-    Hydra prints them over several lines with a hint; this replaces its
-    ``run_and_report`` (hydra-core 1.3, pinned) unless ``HYDRA_FULL_ERROR=1``.
-    """
-    import re
-
-    import hydra._internal.utils as hu
-
-    original = hu.run_and_report
-
-    def run_and_report(func: Callable[[], Any]) -> Any:
-        if os.environ.get("HYDRA_FULL_ERROR") == "1":
-            return original(func)
-        try:
-            return func()
-        except Exception as ex:
-            lines = str(ex).strip().splitlines()
-            line = lines[0] if lines else type(ex).__name__
-            cause = str(ex.__cause__).strip().splitlines() if ex.__cause__ is not None else []
-            if cause:
-                line = f"{line.rstrip('.')}: {cause[0]}"
-            m = re.search(r"override '([^']+)'", line)
-            if m and "not in" in line:
-                from .config import check_known_keys
-
-                node: dict[str, Any] = {}
-                tree = node
-                *parents, leaf = m.group(1).split(".")
-                for p in parents:
-                    node[p] = {}
-                    node = node[p]
-                node[leaf] = None
-                try:
-                    check_known_keys(tree)
-                except ValueError as hint:
-                    line = str(hint)
-            print(f"config error: {line}", file=sys.stderr)
-            sys.exit(2)
-
-    hu.run_and_report = run_and_report
+    node: dict[str, Any] = {}
+    tree = node
+    *parents, leaf = key.lstrip("+~").split(".")
+    for p in parents:
+        node[p] = {}
+        node = node[p]
+    node[leaf] = None
+    try:
+        check_known_keys(tree)
+    except ValueError as hint:
+        return str(hint)
+    return None
 
 
 def main() -> None:
-    """Register the schemas and resolvers, then hand over to Hydra."""
-    import hydra
+    """Register the schemas and resolvers, then hand over to Hydra; any error ends in one line.
 
-    _register()
-    _compact_composition_errors()
-    hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)()
+    Hydra re-raises its errors (``HYDRA_FULL_ERROR=1``, set here unless the user set it)
+    and :func:`dynobs.cli_errors.describe_error` names them: ``config error`` (exit 2) only
+    for the config, ``error`` (exit 1) for the rest.
+    """
+    from .cli_errors import describe_error, refuse_argv, take_over_hydra_errors
+
+    for stream in (sys.stdout, sys.stderr):  # a non-UTF-8 locale must not end a run in UnicodeEncodeError
+        if hasattr(stream, "reconfigure") and (stream.encoding or "").lower().replace("-", "") != "utf8":
+            stream.reconfigure(errors="replace")
+    refused = refuse_argv(sys.argv[1:])
+    if refused:
+        print(f"config error: {refused}", file=sys.stderr)
+        raise SystemExit(2)
+    user_full = take_over_hydra_errors()
+    try:
+        import hydra
+
+        _register()
+        hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(_job)()
+    except (Exception, KeyboardInterrupt) as exc:
+        if user_full:
+            raise
+        line, rc = describe_error(exc, _unknown_key_hint)
+        print(line, file=sys.stderr)
+        raise SystemExit(rc) from None
 
 
 if __name__ == "__main__":

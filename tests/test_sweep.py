@@ -10,7 +10,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from dynobs.sweep import aggregate
+from dynobs.sweep import aggregate, describe
+from dynobs.sweep_jobs import plan_jobs, write_record
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,6 +26,7 @@ def fake_job(d, n_snap, section, fit, status="ok"):
 
 
 def test_aggregate_lists_failures_and_still_draws(tmp_path):
+    (tmp_path / "multirun.yaml").write_text("{}")  # a sweep of an older dynobs: no plan, Hydra's file only
     fake_job(tmp_path / "0", 500, 0, 80.0)
     fake_job(tmp_path / "1", 500, 1, 84.0)
     fake_job(tmp_path / "2", 2000, 0, 93.0)
@@ -39,6 +41,58 @@ def test_aggregate_lists_failures_and_still_draws(tmp_path):
     assert s.loc[2000, "n_ok"] == 1 and s.loc[2000, "n_failed"] == 2
     assert (tmp_path / "summary.csv").exists() and (tmp_path / "fig10_n_snap.png").exists()
     assert "boom" in " ".join(df["error"].dropna())
+
+
+def test_the_plan_numbers_jobs_as_hydras_basic_sweeper():
+    """Fails if Hydra's basic sweeper changes how it expands and orders the jobs of a multirun."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    params = {"pod.k": "10,20,30", "ident.section": "range(0,3)"}
+    cli = ["+sweep=fig10_k", "solver=ginzburg_landau", "pod.k=8,12", "data.seed_learn=4"]
+    jobs, swept = plan_jobs(cli, params)
+    parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()] + cli)
+    assert jobs == BasicSweeper.split_arguments(parsed, None)[0]
+    assert len(jobs) == 6 and swept == ["pod.k", "ident.section"]
+
+
+def test_planned_jobs_that_never_started_are_counted_and_keys_come_from_the_plan(tmp_path):
+    jobs = [["pod.k=8", "ident.section=0"], ["pod.k=8", "ident.section=1"],
+            ["pod.k=10", "ident.section=0"], ["pod.k=10", "ident.section=1"]]
+    write_record(tmp_path, jobs, ["pod.k", "ident.section"], [])
+    for i, fit in ((0, 80.0), (1, 84.0)):
+        (tmp_path / str(i)).mkdir()
+        (tmp_path / str(i) / "row.json").write_text(json.dumps({"pod.k": 8, "ident.section": i, "ident.n_snap": i}))
+        (tmp_path / str(i) / "metrics.json").write_text(json.dumps({"status": "ok", "fit_energy": fit}))
+    (tmp_path / "2").mkdir()
+    (tmp_path / "2" / "row.json").write_bytes(b"\xff\xfe not json")  # one unreadable job file
+    df, summary = aggregate(tmp_path)
+    assert list(df["status"]) == ["ok", "ok", "incomplete", "never-started"]
+    s = summary.set_index("pod.k")  # the swept key from the plan, although ident.n_snap varies too
+    assert list(summary.columns[:1]) == ["pod.k"]
+    assert s.loc[8, "fit_energy_mean"] == pytest.approx(82.0) and s.loc[8, "n_ok"] == 2
+    assert s.loc[10, "n_jobs"] == 2 and s.loc[10, "n_never_started"] == 1 and s.loc[10, "n_incomplete"] == 1
+    assert "--resume" in describe(tmp_path, df)
+
+
+def test_a_moved_sweep_reports_where_its_jobs_are_now(tmp_path):
+    write_record(tmp_path / "a", [["pod.k=8"]], ["pod.k"], [])
+    fake_job(tmp_path / "a" / "0", 500, 0, 80.0)
+    (tmp_path / "a" / "0" / "row.json").write_text(json.dumps({"pod.k": 8, "run_dir": "/elsewhere/0"}))
+    (tmp_path / "a").rename(tmp_path / "b")
+    df, _ = aggregate(tmp_path / "b")
+    assert df["run_dir"].tolist() == [str(tmp_path / "b" / "0")]
+
+
+@pytest.mark.parametrize("where", ["run", "day"])
+def test_a_run_or_a_day_folder_is_refused_and_left_untouched(tmp_path, where):
+    day = tmp_path / "2026-01-01"
+    fake_job(day / "12-00-00_run", 500, 0, 80.0)
+    target = day / "12-00-00_run" if where == "run" else day
+    before = sorted(p.name for p in target.iterdir())
+    with pytest.raises(ValueError, match="not a sweep directory"):
+        aggregate(target)
+    assert sorted(p.name for p in target.iterdir()) == before
 
 
 @pytest.mark.slow
@@ -93,3 +147,42 @@ def test_two_job_sweep_through_submitit(tmp_path):
     assert (summary["fit_energy_mean"] > 90).all()
     assert str(sweep_dir / "summary.csv") in r.stdout  # the sweep says where its outputs are
     assert len(pd.read_parquet(tmp_path / "results.parquet")) == 2
+
+
+def _gl_sweep(tmp_path, sweep_dir):
+    return [sys.executable, "-m", "dynobs.run", "-m", "+sweep=fig10_k", "solver=ginzburg_landau", "pod.k=8,10",
+            "ident.section=0,1,2", f"data.cache_dir={tmp_path / 'cache'}",
+            f"tracking.results_table={tmp_path / 'results'}", f"hydra.sweep.dir={sweep_dir}", "progress=false"]
+
+
+@pytest.mark.slow
+def test_a_sweep_killed_after_three_jobs_resumes_to_the_uninterrupted_summary(tmp_path):
+    """SIGKILL of the multirun's parent after 3 of 6 jobs: no job process outlives it; ``--resume``
+    runs the rest into the same directory and the summary equals the uninterrupted sweep's."""
+    import signal
+    import time
+
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    whole = tmp_path / "whole"
+    r = subprocess.run(_gl_sweep(tmp_path, whole), cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    cut = tmp_path / "cut"
+    log = open(tmp_path / "cut.log", "w")
+    p = subprocess.Popen(_gl_sweep(tmp_path, cut), cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                         text=True)
+    deadline = time.time() + 600
+    while time.time() < deadline and (tmp_path / "cut.log").read_text().count("] ok") < 3:
+        time.sleep(0.2)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    time.sleep(3)  # the workers and job processes get SIGTERM from the kernel when their parent dies
+    alive = subprocess.run(["pgrep", "-f", f"hydra.run.dir={cut}"], capture_output=True, text=True).stdout.split()
+    assert alive == []
+    r = subprocess.run([sys.executable, "-m", "dynobs.sweep", str(cut), "--resume"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "sweep: 6 jobs, 6 ok" in r.stdout
+    assert sorted(p.name for p in cut.iterdir() if p.is_dir() and not p.name.startswith(".")) == list("012345")
+    a, b = pd.read_csv(whole / "summary.csv"), pd.read_csv(cut / "summary.csv")
+    assert list(b["n_ok"]) == [3, 3]
+    pd.testing.assert_frame_equal(a, b)

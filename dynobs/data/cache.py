@@ -1,12 +1,8 @@
-"""Atomic writes, content hashes and the content-addressed cache.
+"""The content-addressed cache: entries built once, sealed, and checked every time they are opened.
 
-The one copy of what every stage that writes to disk needs:
+Atomic writes and :func:`config_hash` (which names cache entries) live in
+:mod:`dynobs.data.atomic` and are re-exported here.
 
-* :func:`atomic_path` — write to a temporary name next to the target, rename when
-  complete (:func:`os.replace`), so a reader never sees a half-written file; with
-  :func:`write_json_atomic`, :func:`save_npz_atomic`, :func:`write_text_atomic`;
-* :func:`config_hash` — a stable short hash of a JSON-serialisable mapping
-  (keys sorted), which names cache entries;
 * :func:`cached_entry` — an entry (a directory named by the hash of what it was computed
   from) that is built once, under a file lock so that parallel jobs asking for it build
   it once, and checked against its content id (:mod:`dynobs.data.integrity`) every time
@@ -18,7 +14,6 @@ The one copy of what every stage that writes to disk needs:
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
@@ -32,65 +27,14 @@ from typing import Any
 import numpy as np
 from filelock import FileLock, Timeout
 
+from .atomic import _json_default, atomic_path, config_hash, save_npz_atomic, write_json_atomic, write_text_atomic
 from .integrity import DamagedEntry, Record, check_entry, seal
+from .store import load_dataset
 
 log = logging.getLogger(__name__)
 
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"cannot serialise {type(o).__name__} as JSON")
-
-
-def config_hash(payload: Mapping[str, Any]) -> str:
-    """Stable short hash (16 hex digits of SHA-256) of a JSON-serialisable mapping, keys sorted."""
-    text = json.dumps(payload, sort_keys=True, default=_json_default)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-@contextmanager
-def atomic_path(path: Path | str, suffix: str = "") -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; rename it to ``path`` if the block succeeds.
-
-    ``suffix`` is appended to the temporary name (e.g. ``".npz"`` for writers that
-    add an extension when it is missing). On an exception the temporary file is
-    removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}{suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def write_json_atomic(path: Path | str, obj: Any) -> None:
-    """Write ``obj`` as indented JSON (keys sorted) to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default))
-
-
-def write_text_atomic(path: Path | str, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-
-
-def save_npz_atomic(path: Path | str, **arrays: np.ndarray) -> None:
-    """``np.savez(path, **arrays)`` atomically (``path`` should end in ``.npz``)."""
-    with atomic_path(path, ".npz") as tmp:
-        np.savez(tmp, **arrays)
-
-
+__all__ = ["CacheUnusable", "atomic_path", "cached_dataset", "cached_entry", "config_hash", "discard", "publish",
+           "save_npz_atomic", "write_json_atomic", "write_text_atomic"]
 
 
 class CacheUnusable(RuntimeError):
@@ -281,8 +225,6 @@ def cached_dataset(
     simulating the same data twice; a caller waiting for a killed one takes over (the
     lock dies with its holder) and resumes from its checkpoint if the solver has one.
     """
-    from .store import load_dataset
-
     path = Path(cache_dir) / f"{label}-{config_hash(key)}"
     want = json.loads(json.dumps(dict(key), sort_keys=True, default=_json_default))
 

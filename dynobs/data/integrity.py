@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from .atomic import write_json_atomic
+
 log = logging.getLogger(__name__)
 
 CONTENT_FILE = "content.json"
@@ -220,8 +222,6 @@ def seal(directory: Path | str, kind: str, info: dict | None = None) -> Record:
     -------
     Record
     """
-    from .cache import write_json_atomic
-
     if kind not in KINDS:
         raise ValueError(f"kind={kind!r} is not one of {KINDS}")
     directory = Path(directory)
@@ -313,8 +313,6 @@ def check_entry(path: Path | str, kind: str | None = None, *, full: bool = False
             restamped = True
     if restamped:  # the content is unchanged: remember the new time stamps (best effort: may be read-only)
         try:
-            from .cache import write_json_atomic
-
             write_json_atomic(path / CONTENT_FILE, rec)
         except OSError:
             pass

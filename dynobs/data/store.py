@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from .cache import write_json_atomic
+from .atomic import write_json_atomic
 from .integrity import CONTENT_FILE, Record, check_entry, seal
 
 log = logging.getLogger(__name__)

@@ -48,6 +48,8 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
 SECTION_KEY = "ident.section"
 METRICS = ("fit_energy", "fit_energy_oracle", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
 FINAL_STATUSES = ("ok", "failed", "killed", "diverged")
+#: statuses of a job that left no result
+NOT_RUN = ("failed", "killed", "incomplete", "never-started")
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -191,30 +193,66 @@ def write_table(df: pd.DataFrame, stem: Path | str) -> tuple[Path, Path]:
     return paths[0], paths[1]
 
 
-def collect_runs(root: Path | str) -> pd.DataFrame:
-    """One row per job directory below ``root`` (``row.json`` + ``metrics.json``).
+def _read_json(path: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """(the JSON object in ``path``, None), or (None, why it cannot be read)."""
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None, f"no {path.name}"
+    except (OSError, ValueError) as exc:  # unreadable, cut, not UTF-8
+        return None, f"{path.name} unreadable ({type(exc).__name__})"
+    if not isinstance(obj, dict):
+        return None, f"{path.name} is not a JSON object"
+    return obj, None
 
-    A job that wrote ``row.json`` but whose ``metrics.json`` is missing or still says
-    ``running`` with its process gone is ``incomplete`` (killed by SIGKILL).
+
+def job_row(run_dir: Path) -> dict[str, Any]:
+    """One job's row from its directory (``row.json`` + ``metrics.json``), whatever state they are in.
+
+    A job whose ``metrics.json`` is missing, unreadable, or still says ``running`` with its
+    process gone is ``incomplete`` (killed by SIGKILL, or its node crashed); the row says
+    which file was at fault. ``run_dir`` is where the job is now (a moved sweep reads).
     """
+    row, _ = _read_json(run_dir / "row.json")
+    metrics, why = _read_json(run_dir / "metrics.json")
+    if metrics is None:
+        metrics = {"status": "incomplete", "error": f"{why} (killed?)"}
+    r = {**(row or {}), **metrics, "run_dir": str(run_dir)}
+    r["status"] = resolve_status(r)
+    if r["status"] == "incomplete" and not r.get("error"):
+        r["error"] = "the run was killed before it finished (no final metrics)"
+    return r
+
+
+def collect_runs(root: Path | str) -> pd.DataFrame:
+    """One row per job directory below ``root`` (``row.json`` + ``metrics.json``; :func:`job_row`).
+
+    Directories whose name starts with a dot (earlier attempts of resumed jobs) are skipped.
+    """
+    root = Path(root)
+    rows = [job_row(f.parent) for f in sorted(root.rglob("row.json"))
+            if not any(part.startswith(".") for part in f.parent.relative_to(root).parts)]
+    return tidy(pd.DataFrame(rows))
+
+
+def collect_sweep(sweep_dir: Path | str, record: dict[str, Any]) -> pd.DataFrame:
+    """One row per planned job of a sweep (its record, ``sweep.json``), in the planned order.
+
+    A planned job with no directory, or one that never wrote its ``row.json``, is
+    ``never-started``, with the keys of its overrides.
+    """
+    sweep_dir = Path(sweep_dir)
     rows = []
-    for rfile in sorted(Path(root).rglob("row.json")):
-        run_dir = rfile.parent
-        try:
-            row = json.loads(rfile.read_text())
-        except json.JSONDecodeError:
-            row = {}
-        mfile = run_dir / "metrics.json"
-        metrics: dict[str, Any] = {"status": "incomplete", "error": "no metrics.json (killed?)"}
-        if mfile.exists():
-            try:
-                metrics = json.loads(mfile.read_text())
-            except json.JSONDecodeError:
-                metrics = {"status": "incomplete", "error": "metrics.json unreadable"}
-        r = {"run_dir": str(run_dir), **row, **metrics}
-        r["status"] = resolve_status(r)
-        if r["status"] == "incomplete" and not r.get("error"):
-            r["error"] = "the run was killed before it finished (no final metrics)"
+    for job in record["planned"]:
+        run_dir = sweep_dir / str(job["subdir"])
+        planned = {k.lstrip("+~"): v for k, _, v in (o.partition("=") for o in job["overrides"])
+                   if not k.lstrip("+~").startswith("hydra")}
+        if (run_dir / "row.json").exists() or (run_dir / "metrics.json").exists():
+            r = {**planned, **job_row(run_dir)}
+        else:
+            r = {**planned, "status": "never-started", "error": "the job never started (the sweep was stopped "
+                 "before it)", "run_dir": str(run_dir), "overrides": " ".join(job["overrides"])}
+        r["job"] = int(job["num"])
         rows.append(r)
     return tidy(pd.DataFrame(rows))
 
@@ -240,7 +278,10 @@ def summarize(df: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
         row: dict[str, Any] = dict(zip(keys, point))
         row["n_jobs"] = len(g)
         row["n_ok"] = len(good)
-        row["n_failed"] = int(g["status"].isin(["failed", "killed", "incomplete"]).sum())
+        # n_failed: every job without a result (failed, killed, incomplete, never started)
+        row["n_failed"] = int(g["status"].isin(NOT_RUN).sum())
+        for st in NOT_RUN[1:]:
+            row[f"n_{st.replace('-', '_')}"] = int((g["status"] == st).sum())
         # a diverged observer has a non-finite FIT: count it rather than let the mean skip it
         n_div = int((g["status"] == "diverged").sum())
         if len(good) and "fit_energy" in good:
@@ -264,14 +305,29 @@ def saturation(summary: pd.DataFrame, key: str, tol: float = 1.0) -> float | Non
     return float(s.loc[s["fit_energy_mean"] >= best - tol, key].iloc[0])
 
 
-def aggregate_sweep(sweep_dir: Path | str) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
-    """Results table and ``summary.csv`` of one sweep directory; returns (results, summary, swept keys)."""
+def aggregate_sweep(sweep_dir: Path | str, record: dict[str, Any] | None = None
+                    ) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
+    """Results table and ``summary.csv`` of one sweep directory; returns (results, summary, swept keys).
+
+    With the sweep's record (``sweep.json``) every planned job has a row, and the swept
+    keys are the record's; without one (a sweep of an older dynobs, which has Hydra's
+    ``multirun.yaml``) the job directories found are read and the keys that vary are taken.
+    A directory that is neither (a run directory, a day folder) is refused before anything
+    is written into it.
+    """
     sweep_dir = Path(sweep_dir)
-    df = collect_runs(sweep_dir)
+    if record is None and not (sweep_dir / "multirun.yaml").exists():
+        raise ValueError(f"{sweep_dir} is not a sweep directory (it has no sweep.json nor multirun.yaml); "
+                         "give the directory of one multirun, outputs/multirun/<date>/<time>_<name>")
+    df = collect_sweep(sweep_dir, record) if record is not None else collect_runs(sweep_dir)
     if df.empty:
         raise ValueError(f"{sweep_dir} holds no job directory with a row.json; is it a sweep directory?")
     write_table(df, sweep_dir / "results")
-    keys = swept_keys(df) or [SECTION_KEY]
+    if record is not None:
+        keys = [k for k in record.get("swept", []) if k != SECTION_KEY and k in df.columns]
+    else:
+        keys = swept_keys(df)
+    keys = keys or [next(k for k in (SECTION_KEY, "job", "run_dir") if k in df.columns)]
     summary = summarize(df, keys)
     write_text_atomic(sweep_dir / "summary.csv", summary.to_csv(index=False))
     return df, summary, keys

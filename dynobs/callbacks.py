@@ -1,0 +1,51 @@
+"""The Hydra callback of every dynobs command (``hydra.callbacks.dynobs`` in ``conf/config.yaml``).
+
+* a single run: a ``hydra.run.dir`` that already holds a run (its ``metrics.json``) is
+  refused before Hydra writes anything into it, so an earlier run is never overwritten;
+* a multirun: its plan, ``sweep.json`` (:mod:`dynobs.sweep_jobs`), is written before the
+  first job starts, and the sweep is aggregated when it ends (``summary.csv``, the figure,
+  ``sweep.rrd``: :func:`dynobs.sweep.aggregate`) unless the sweep's own config names an
+  ``aggregate`` callback that does it.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import OmegaConf
+
+from .sweep_jobs import child_job, plan_jobs, write_record
+
+
+class DynobsCallback(Callback):
+    """Refuse a reused run directory; plan a sweep before it starts and aggregate it at its end."""
+
+    def on_run_start(self, config: Any, **kwargs: Any) -> None:
+        run_dir = Path(str(config.hydra.run.dir))
+        if (run_dir / "metrics.json").exists() and child_job() is None:
+            print(f"config error: hydra.run.dir={run_dir} already holds a run (its metrics.json); choose a new "
+                  "directory (or leave hydra.run.dir to its default, which is new for every run)",
+                  file=sys.stderr)
+            raise SystemExit(2)
+
+    def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        hc = config.hydra
+        params = OmegaConf.to_container(hc.sweeper.params, resolve=False) if hc.sweeper.get("params") else {}
+        task = list(OmegaConf.to_container(hc.overrides.task, resolve=False))
+        jobs, swept = plan_jobs(task, params)
+        sweep_dir = Path(str(hc.sweep.dir))
+        write_record(sweep_dir, jobs, swept, list(OmegaConf.to_container(hc.overrides.hydra, resolve=False)))
+        print(f"sweep: {len(jobs)} jobs planned over {' '.join(swept) or '(no swept key)'} in {sweep_dir}",
+              flush=True)
+
+    def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        if "aggregate" in (config.hydra.get("callbacks") or {}):
+            return  # the sweep's own callback aggregates
+        from .sweep import aggregate, describe
+
+        sweep_dir = Path(str(config.hydra.sweep.dir))
+        df, _ = aggregate(sweep_dir)
+        print(describe(sweep_dir, df), flush=True)
