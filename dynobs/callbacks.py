@@ -37,14 +37,22 @@ class DynobsCallback(Callback):
         task = list(OmegaConf.to_container(hc.overrides.task, resolve=False))
         jobs, swept = plan_jobs(task, params)
         sweep_dir = Path(str(hc.sweep.dir))
-        write_record(sweep_dir, jobs, swept, list(OmegaConf.to_container(hc.overrides.hydra, resolve=False)))
+        table = str(Path(str(config.tracking.results_table)).resolve()) if "tracking" in config else None
+        write_record(sweep_dir, jobs, swept, list(OmegaConf.to_container(hc.overrides.hydra, resolve=False)), table)
         print(f"sweep: {len(jobs)} jobs planned over {' '.join(swept) or '(no swept key)'} in {sweep_dir}",
               flush=True)
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        from .sweep import aggregate, describe
+        from .tracking.tables import refresh_table
+
+        if "tracking" in config:  # the jobs appended their rows without refreshing the views
+            try:
+                refresh_table(str(config.tracking.results_table))
+            except Exception as exc:  # the table is a convenience
+                print(f"could not refresh the results table: {exc}", file=sys.stderr)
         if "aggregate" in (config.hydra.get("callbacks") or {}):
             return  # the sweep's own callback aggregates
-        from .sweep import aggregate, describe
 
         sweep_dir = Path(str(config.hydra.sweep.dir))
         df, _ = aggregate(sweep_dir)

@@ -61,7 +61,7 @@ def _missing_option(exc: Any) -> str | None:
         return None
     group, _, choice = name.rpartition("/")
     close = difflib.get_close_matches(choice, options, n=1)
-    hint = f" (did you mean {group}={close[0]}?)" if close else ""
+    hint = f" (did you mean {close[0]}?)" if close else ""
     return f"{group}={choice}: no such option in {group}/; choose one of {', '.join(sorted(options))}{hint}"
 
 

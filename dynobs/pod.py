@@ -55,11 +55,11 @@ class PODConfig:
             raise ValueError(f"pod.dt={self.dt} must be a positive finite interval")
         if not (math.isfinite(self.t_start) and self.t_start >= 0):
             raise ValueError(f"pod.t_start={self.t_start} must be a finite time >= 0")
-        if not 1 <= self.k <= self.n_snap_pod:
-            raise ValueError(
-                f"pod.k={self.k} must lie in [1, pod.n_snap_pod={self.n_snap_pod}] "
-                "(k larger than the snapshots available)"
-            )
+        if self.k < 1:
+            raise ValueError(f"pod.k={self.k} must be >= 1 (the number of POD modes kept)")
+        if self.k > self.n_snap_pod:
+            raise ValueError(f"pod.k={self.k} exceeds pod.n_snap_pod={self.n_snap_pod}: no more modes than "
+                             "snapshots; lower pod.k or raise pod.n_snap_pod")
         if self.chunk < 1:
             raise ValueError(f"pod.chunk={self.chunk} must be >= 1")
 

@@ -132,6 +132,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     log file) and re-raised; SIGTERM/SIGINT are recorded as ``status: killed``.
     """
     from .data.atomic import write_json_atomic
+    from .sweep_jobs import child_job
     from .tracking.tables import json_value, process_start, run_row
 
     cfg, tree, plan = prepare(dcfg)
@@ -163,7 +164,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
                                                      "pid_start": ident["pid_start"]})
         started = True
         if table:
-            _append(stem, {**row, **ident, "status": "running"})
+            _append(stem, {**row, **ident, "status": "running"}, refresh=False)
         result = task.run(cfg, plan) if task.plans else task.run(cfg)
         metrics = dict(result.metrics)
         metrics["status"] = metrics.get("status", "ok")
@@ -188,18 +189,19 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
                 clean = {k: json_value(v) for k, v in metrics.items()}
                 write_json_atomic(run_dir / "metrics.json", clean)
                 if table:
-                    _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
+                    _append(stem, {**row, **ident, **clean, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")},
+                            refresh=child_job() is None)  # a sweep refreshes the views at its end
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
     return metrics
 
 
-def _append(stem: Path, row: dict[str, Any]) -> None:
+def _append(stem: Path, row: dict[str, Any], *, refresh: bool) -> None:
     from .tracking.tables import append_row
 
     try:
-        append_row(stem, row)
+        append_row(stem, row, refresh=refresh)
     except Exception as exc:  # the table is a convenience; never lose the run for it
         log.warning("could not update the results table %s: %s", stem, exc)
 
@@ -278,11 +280,12 @@ def main() -> None:
     for the config, ``error`` (exit 1) for the rest.
     """
     from .cli_errors import describe_error, refuse_argv, take_over_hydra_errors
+    from .sweep_jobs import child_job
 
     for stream in (sys.stdout, sys.stderr):  # a non-UTF-8 locale must not end a run in UnicodeEncodeError
         if hasattr(stream, "reconfigure") and (stream.encoding or "").lower().replace("-", "") != "utf8":
             stream.reconfigure(errors="replace")
-    refused = refuse_argv(sys.argv[1:])
+    refused = refuse_argv(sys.argv[1:]) if child_job() is None else None  # a sweep's job runs without -m
     if refused:
         print(f"config error: {refused}", file=sys.stderr)
         raise SystemExit(2)

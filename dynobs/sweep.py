@@ -36,7 +36,7 @@ import pandas as pd
 from hydra.experimental.callback import Callback
 
 from .sweep_jobs import read_record, run_planned_job
-from .tracking.tables import NOT_RUN, aggregate_sweep, job_row
+from .tracking.tables import NOT_RUN, aggregate_sweep, job_row, refresh_table
 
 log = logging.getLogger(__name__)
 
@@ -116,10 +116,13 @@ def resume(sweep_dir: Path | str, *, n_jobs: int = 2, retry_failed: bool = False
         job, run_dir = item
         return run_planned_job(list(job["overrides"]), list(record["hydra_overrides"]), run_dir,
                                num=int(job["num"]), n_planned=n_planned, swept=list(record["swept"]),
-                               stem=None, cwd=cwd)
+                               stem=Path(record["results_table"]) if record.get("results_table") else None,
+                               cwd=cwd)
 
     with ThreadPoolExecutor(max_workers=max(1, n_jobs)) as pool:
         list(pool.map(one, todo))
+    if record.get("results_table") and todo:
+        refresh_table(record["results_table"])
     return [int(job["num"]) for job, _ in todo]
 
 

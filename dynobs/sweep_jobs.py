@@ -28,7 +28,6 @@ from pathlib import Path
 from typing import Any
 
 from .data.atomic import write_json_atomic
-from .tracking.tables import append_row
 
 RECORD = "sweep.json"
 #: ``<num>/<planned>`` in the environment of a job's process (a job of a sweep, not a lone run)
@@ -73,9 +72,11 @@ def shared_hydra_overrides(hydra_overrides: list[str]) -> list[str]:
     return [o for o in hydra_overrides if not o.lstrip("+~").startswith(_SWEEP_ONLY)]
 
 
-def write_record(sweep_dir: Path, jobs: list[list[str]], swept: list[str], hydra_overrides: list[str]) -> dict:
+def write_record(sweep_dir: Path, jobs: list[list[str]], swept: list[str], hydra_overrides: list[str],
+                 results_table: str | None = None) -> dict:
     """Write ``sweep.json`` (atomically) and return it."""
     record = {
+        "results_table": results_table,
         "planned": [{"num": i, "subdir": str(i), "overrides": job} for i, job in enumerate(jobs)],
         "swept": swept,
         "hydra_overrides": shared_hydra_overrides(hydra_overrides),
@@ -197,6 +198,8 @@ def settle_job(run_dir: Path, rc: int, stem: Path | None) -> dict:
     Its ``metrics.json`` is rewritten (it still says ``running``, or is missing) and, if
     the job had started its row, its final row is appended to the results table ``stem``.
     """
+    from .tracking.tables import append_row  # pandas: loaded only when a job ends, not for --help
+
     run_dir = Path(run_dir)
     try:
         metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
@@ -219,7 +222,7 @@ def settle_job(run_dir: Path, rc: int, stem: Path | None) -> dict:
         row = None
     if row is not None and stem is not None:
         try:
-            append_row(stem, {**row, **metrics, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")})
+            append_row(stem, {**row, **metrics, "ended": time.strftime("%Y-%m-%dT%H:%M:%S")}, refresh=False)
         except Exception:  # the table is a convenience; the job's own record is written
             pass
     return metrics

@@ -285,10 +285,11 @@ def test_killed_runs_are_recorded_and_shown_by_the_sweep_summary(cache, tmp_path
     jobs = collect_runs(runs)
     assert dict(zip(jobs["run_dir"], jobs["status"])) == {str(runs / "term"): "killed", str(runs / "kill"): "incomplete"}
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    (runs / "multirun.yaml").write_text("{}")  # the sweep of an older dynobs (no plan): what it holds is read
     r = subprocess.run([sys.executable, "-m", "dynobs.sweep", str(runs)], env=env, capture_output=True, text=True,
                        timeout=120)
     shown = r.stdout + r.stderr
-    assert "killed job" in shown and "incomplete job" in shown and "2 not ok" in shown
+    assert "killed job" in shown and "incomplete job" in shown and "1 killed, 1 incomplete" in shown
 
 
 def _can_mount_read_only(tmp):

@@ -7,7 +7,9 @@ a file lock, so the cost of a run does not grow with the history and parallel jo
 not lose each other's rows. :func:`load_results` reads it as a tidy frame, the last row
 of each run; a ``running`` row whose process is gone (killed by SIGKILL, or a crashed
 node) reads as ``incomplete``. ``<stem>.parquet`` and ``<stem>.csv`` are refreshed from it
-(atomically) after every run, for people who open tables by hand.
+(atomically, outside the lock) at the end of every lone run and once at the end of a sweep,
+for people who open tables by hand; ``python -m dynobs.results rebuild`` makes the table
+again from the run directories.
 
 A sweep is aggregated from its own job directories (``metrics.json`` + ``row.json`` per
 job): :func:`aggregate_sweep` writes ``results.parquet``/``.csv`` and ``summary.csv``
@@ -18,6 +20,7 @@ the swept parameter) in the sweep directory.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import socket
 from collections.abc import Iterable
@@ -28,7 +31,9 @@ import numpy as np
 import pandas as pd
 from filelock import FileLock
 
-from dynobs.data.cache import atomic_path, write_text_atomic
+from dynobs.data.atomic import atomic_path, write_text_atomic
+
+log = logging.getLogger(__name__)
 
 #: config keys always present in a row of each task, besides the run's own overrides
 CORE_KEYS: dict[str, tuple[str, ...]] = {
@@ -126,37 +131,71 @@ def json_value(v: Any) -> Any:
     return v
 
 
-def append_row(stem: Path | str, row: dict[str, Any]) -> None:
-    """Append ``row`` to ``<stem>.jsonl`` (locked) and refresh ``<stem>.parquet`` / ``.csv``."""
+def table_file(stem: Path | str, ext: str) -> Path:
+    """``<stem><ext>``: the extension appended, never replacing a dot in the name (``x.v1`` -> ``x.v1.jsonl``)."""
+    stem = Path(stem)
+    return stem.with_name(stem.name + ext)
+
+
+def append_row(stem: Path | str, row: dict[str, Any], *, refresh: bool = True) -> None:
+    """Append ``row`` to ``<stem>.jsonl`` (one locked write of one line), then refresh the views.
+
+    The locked part does not grow with the history: one line is written (after a newline
+    if the file ends in a line cut by a crash, so the row never merges into it).
+    ``refresh`` rewrites ``<stem>.parquet``/``.csv`` from the whole table afterwards,
+    outside the lock (sweeps pass False and refresh once at their end).
+    """
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     line = json.dumps({k: json_value(v) for k, v in row.items()}, sort_keys=True, default=str)
-    with FileLock(str(stem) + ".lock"):
-        with open(stem.with_suffix(".jsonl"), "a", encoding="utf-8") as f:
-            f.write(line + "\n")
+    path = table_file(stem, ".jsonl")
+    with FileLock(str(table_file(stem, ".lock"))):
+        with open(path, "ab") as f:
+            if f.tell() > 0:
+                with open(path, "rb") as r:
+                    r.seek(-1, os.SEEK_END)
+                    if r.read(1) != b"\n":
+                        f.write(b"\n")
+            f.write((line + "\n").encode("utf-8"))
             f.flush()
             os.fsync(f.fileno())
-        df = load_results(stem)
+    if refresh:
+        refresh_table(stem)
+
+
+def refresh_table(stem: Path | str) -> pd.DataFrame:
+    """Rewrite ``<stem>.parquet`` and ``<stem>.csv`` from ``<stem>.jsonl`` (atomically); the table."""
+    df = load_results(stem)
+    if not df.empty:
         write_table(df, stem)
+    return df
 
 
 def load_results(stem: Path | str) -> pd.DataFrame:
-    """The results table: the last row of every run in ``<stem>.jsonl``, statuses resolved."""
-    path = Path(stem).with_suffix(".jsonl")
+    """The results table: the last row of every run in ``<stem>.jsonl``, statuses resolved.
+
+    A line that is not a JSON object (cut by a full disk, overwritten, not UTF-8) is
+    skipped with a warning naming the file and the line number; it never hides the others.
+    """
+    path = table_file(stem, ".jsonl")
     if not path.exists():
         return pd.DataFrame()
     rows: dict[str, dict[str, Any]] = {}
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            line = line.strip()
-            if not line:
+    with open(path, "rb") as f:
+        for number, raw in enumerate(f, start=1):
+            raw = raw.strip()
+            if not raw:
                 continue
             try:
-                r = json.loads(line)
-            except json.JSONDecodeError:  # a line cut by a crash mid-write
+                r = json.loads(raw.decode("utf-8"))
+                if not isinstance(r, dict):
+                    raise ValueError(f"a JSON {type(r).__name__}, not an object")
+            except (UnicodeDecodeError, ValueError) as exc:
+                why = "not UTF-8" if isinstance(exc, UnicodeDecodeError) else str(exc).split(":")[0]
+                log.warning("%s line %d skipped (%s): %.60r", path, number, why, raw)
                 continue
             rid = r.get("run_id") or r.get("run_dir")
-            rows[rid] = {**rows.get(rid, {}), **r}
+            rows[str(rid)] = {**rows.get(str(rid), {}), **r}
     for r in rows.values():
         r["status"] = resolve_status(r)
     return tidy(pd.DataFrame(list(rows.values())))
@@ -183,7 +222,7 @@ def write_table(df: pd.DataFrame, stem: Path | str) -> tuple[Path, Path]:
                                   if isinstance(v, (list, dict)) else str(v))
     paths = []
     for ext in (".parquet", ".csv"):
-        final = stem.with_suffix(ext)
+        final = table_file(stem, ext)
         with atomic_path(final, ext) as tmp:
             if ext == ".parquet":
                 df.to_parquet(tmp, index=False)
