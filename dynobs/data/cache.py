@@ -176,6 +176,7 @@ def cached_entry(
         try:
             build(path)
         except OSError as exc:  # a full disk, a quota, permissions inside the cache
+            _remove(path.with_name(path.name + ".partial"))  # what was written of it is of no use
             raise CacheUnusable(f"building {what} {path} failed: {exc}; free space there or set {key} to "
                                 "another directory") from exc
         rec = check_entry(path, kind)

@@ -171,6 +171,29 @@ class Dataset:
                 )
 
 
+def reserve_space(path: Path) -> None:
+    """Allocate the blocks of ``path`` at its size now (``posix_fallocate``), so that writing it cannot fail.
+
+    A sparse file mapped in memory gets its blocks when the pages are written; on a full
+    disk that is a SIGBUS that kills the process with no message. Reserved up front, a
+    full disk is an ``OSError`` (ENOSPC) before the simulation starts.
+    """
+    size = os.path.getsize(path)
+    fd = os.open(path, os.O_RDWR)
+    try:
+        if hasattr(os, "posix_fallocate"):
+            os.posix_fallocate(fd, 0, size)
+        else:  # pragma: no cover - no posix_fallocate (macOS): check the free space instead
+            free = os.statvfs(path).f_bavail * os.statvfs(path).f_frsize
+            if free < size:
+                raise OSError(28, f"{size / 2**30:.2f} GiB needed, {free / 2**30:.2f} GiB free", str(path))
+    except OSError as exc:
+        raise OSError(exc.errno, f"{exc.strerror or exc} (reserving {size / 2**30:.2f} GiB for {path.name})",
+                      str(path)) from None
+    finally:
+        os.close(fd)
+
+
 class DatasetWriter:
     """Write a dataset atomically, snapshot chunks streamed to disk.
 
@@ -238,6 +261,8 @@ class DatasetWriter:
                 f.unlink()
             self.snapshots = np.lib.format.open_memmap(snap_file, mode="w+", dtype=np.float32, shape=shape)
             self.signals = np.lib.format.open_memmap(sig_file, mode="w+", dtype=np.float64, shape=sig_shape)
+        for f in (snap_file, sig_file):  # a memory map on a full disk dies of SIGBUS; an OSError says why
+            reserve_space(f)
 
     def _resume(self, snap_file: Path, sig_file: Path, shape: tuple, sig_shape: tuple) -> bool:
         """Open the arrays of an interrupted write; False (with a warning) if they do not read back."""
@@ -306,7 +331,9 @@ class DatasetWriter:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.commit()
-        elif not self.keep_partial:
+        elif not self.keep_partial or issubclass(exc_type, OSError):  # a full disk: nothing worth resuming
+            self.__dict__.pop("snapshots", None)
+            self.__dict__.pop("signals", None)
             shutil.rmtree(self.partial, ignore_errors=True)
 
 
