@@ -33,7 +33,7 @@ from .control.lqr import LQR, dare_residual, lqr_gain, weight_matrix
 from .control.model import ControlModel, control_model
 from .control.reference import exact_loop_spectral_radius, lqg_reference, reference_weight
 from .control.window import Window, restrict_window
-from .data import Dataset, config_hash, save_npz_atomic
+from .data import Dataset, cached_arrays, config_hash
 from .paper import PAPER
 from .pipeline import POD_FORMAT, PODResult, StageTimer, cached_pod, get_run, sensor_noise_variance
 from .solver import get_solver
@@ -365,21 +365,15 @@ def reference_controller(cfg: RunConfig, sysd, win: Window, cache_root: Path) ->
     c = cfg.control
     key = {"solver": dataclasses.asdict(cfg.solver), "objective": c.objective, "weight": float(c.weight),
            "window": None if c.window is None else list(c.window)}
-    f = cache_root / "control" / f"lqg-{config_hash(key)}.npz"
-    if f.exists():
-        try:
-            with np.load(f) as z:
-                L, K = z["L"], z["K"]
-            if np.all(np.isfinite(L)) and np.all(np.isfinite(K)) and L.shape == (sysd.A.shape[0], 1):
-                return cl.Controller(sysd.A - L @ sysd.C_s, L, sysd.B_u, K)
-            log.warning("the cached LQG gains %s are damaged; recomputing them", f)
-        except (OSError, ValueError, KeyError, EOFError) as exc:
-            log.warning("the cached LQG gains %s are unreadable (%s); recomputing them", f, exc)
-    Q = reference_weight(sysd, c.objective, win.mask, win.weights)
-    rc, _ = lqg_reference(sysd, Q, c.weight)
-    f.parent.mkdir(parents=True, exist_ok=True)
-    save_npz_atomic(f, L=rc.L, K=rc.K)
-    return rc
+    n = sysd.A.shape[0]
+
+    def gains() -> dict[str, np.ndarray]:
+        rc, _ = lqg_reference(sysd, reference_weight(sysd, c.objective, win.mask, win.weights), c.weight)
+        return {"L": rc.L, "K": rc.K}
+
+    z = cached_arrays(cache_root / "control" / f"lqg-{config_hash(key)}", gains, what="true-system LQG gains",
+                      accept=lambda z: None if z["L"].shape == (n, 1) else f"L has shape {z['L'].shape}")
+    return cl.Controller(sysd.A - z["L"] @ sysd.C_s, z["L"], sysd.B_u, z["K"])
 
 
 def reference_loop(cfg: RunConfig, sysd, test: Dataset, ir: InputResponse, win: Window, n0: int,

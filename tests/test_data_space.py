@@ -36,3 +36,29 @@ def test_a_full_disk_is_one_line_and_leaves_no_partial(tmp_path, monkeypatch):
     assert "No space left" in str(exc.value) and "data.cache_dir" in str(exc.value)
     assert len(str(exc.value).splitlines()) == 1 and not written
     assert not list((tmp_path / "cache").glob("*.partial")) and not list((tmp_path / "cache").glob("gl-learn-*[!k]"))
+
+
+def test_sealed_arrays_are_computed_once_checked_and_seen_by_verify(tmp_path, caplog):
+    import io
+
+    from dynobs.data import cached_arrays
+    from dynobs.data.__main__ import verify
+
+    calls = []
+
+    def gains():
+        calls.append(1)
+        return {"L": np.arange(3.0).reshape(3, 1), "K": np.ones((1, 3))}
+
+    entry = tmp_path / "control" / "lqg-abc"
+    a = cached_arrays(entry, gains, what="gains")
+    b = cached_arrays(entry, gains, what="gains")
+    assert len(calls) == 1 and np.array_equal(a["L"], b["L"])
+    with np.load(entry / "arrays.npz") as z:  # K scaled by 0.3, the file rewritten whole
+        np.savez(entry / "arrays.npz", L=z["L"], K=0.3 * z["K"])
+    out = io.StringIO()
+    assert verify(tmp_path, out=out) == (0, 1) and "DAMAGED  arrays" in out.getvalue()
+    c = cached_arrays(entry, gains, what="gains")
+    assert len(calls) == 2 and np.array_equal(c["K"], np.ones((1, 3)))
+    (entry / "arrays.npz").write_bytes((entry / "arrays.npz").read_bytes()[:100])  # truncated
+    assert np.array_equal(cached_arrays(entry, gains, what="gains")["K"], np.ones((1, 3))) and len(calls) == 3

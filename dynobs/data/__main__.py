@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     good, bad = verify(args.path, remove=args.remove)
     if good + bad == 0:
-        print(f"error: {args.path} holds no cache entry (dataset, POD basis or impulse response)", file=sys.stderr)
+        print(f"error: {args.path} holds no cache entry (dataset, POD basis, impulse response or sealed arrays)", file=sys.stderr)
         return 2
     print(f"{good + bad} entries: {good} sound, {bad} damaged")
     return 1 if bad else 0

@@ -9,7 +9,8 @@ Atomic writes and :func:`config_hash` (which names cache entries) live in
   it is opened. A sound entry is read without a lock (a read-only cache is usable); a
   damaged or incomplete one is rebuilt with a warning naming the file at fault, or, if
   the cache cannot be written, refused with one line saying which file and how to
-  rebuild it. :func:`cached_dataset` is the entry of a simulated dataset.
+  rebuild it. :func:`cached_dataset` is the entry of a simulated dataset,
+  :func:`cached_arrays` the entry of a few computed arrays (e.g. controller gains).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from .store import load_dataset
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CacheUnusable", "atomic_path", "cached_dataset", "cached_entry", "config_hash", "discard", "publish",
+__all__ = ["CacheUnusable", "atomic_path", "cached_arrays", "cached_dataset", "cached_entry", "config_hash", "discard", "publish",
            "save_npz_atomic", "write_json_atomic", "write_text_atomic"]
 
 
@@ -253,3 +254,46 @@ def cached_dataset(
         raise ValueError(f"{what}: the simulation produced NaN or Inf (in {', '.join(rec.nonfinite_files())}); "
                          "the solver config is unstable or overflows: check solver.*")
     return load_dataset(path, record=rec)
+
+
+def cached_arrays(
+    path: Path | str,
+    compute: Callable[[], Mapping[str, np.ndarray]],
+    *,
+    what: str,
+    accept: Callable[[Mapping[str, np.ndarray]], str | None] | None = None,
+) -> dict[str, np.ndarray]:
+    """A few named arrays computed once and kept as a sealed entry (``<path>/arrays.npz``).
+
+    Checked like every entry (:func:`cached_entry`, kind ``arrays``): an entry whose file
+    was altered, cut or replaced is rebuilt with a warning; ``python -m dynobs.data verify``
+    sees it.
+
+    Parameters
+    ----------
+    path : path
+        The entry directory (a label and the hash of what determines the arrays).
+    compute : callable() -> mapping name -> ndarray
+    what : str
+        What the arrays are, for messages.
+    accept : callable(arrays) -> str or None, optional
+        Why sound arrays do not serve (e.g. a shape that is not the system's), or None.
+    """
+    path = Path(path)
+
+    def build(p: Path) -> None:
+        partial = p.with_name(p.name + ".partial")
+        partial.mkdir(parents=True, exist_ok=True)
+        save_npz_atomic(partial / "arrays.npz", **{k: np.asarray(v) for k, v in compute().items()})
+        publish(partial, p, "arrays")
+
+    def read(rec: Record) -> dict[str, np.ndarray]:
+        with np.load(rec.path / "arrays.npz") as z:
+            return {k: z[k] for k in z.files}
+
+    def serves(rec: Record) -> str | None:
+        if not rec.finite:
+            raise DamagedEntry(rec.path, "arrays.npz", "holds NaN or Inf")
+        return accept(read(rec)) if accept is not None else None
+
+    return read(cached_entry(path, build, kind="arrays", what=what, accept=serves))

@@ -47,7 +47,7 @@ CONTENT_FILE = "content.json"
 CONTENT_FORMAT = 1
 #: files checked by size and time stamps between full checks (everything else is hashed on every load)
 BULK_FILES = ("snapshots.npy",)
-KINDS = ("dataset", "pod", "impulse")
+KINDS = ("dataset", "pod", "impulse", "arrays")
 #: name prefixes of the state a resumable build keeps next to an entry's files (not content)
 BUILD_STATE = ("checkpoint", "signals_partial")
 _CHUNK = 1 << 25  # bytes read at a time when hashing a bulk file
@@ -325,7 +325,8 @@ def guess_kind(path: Path) -> str | None:
         return json.loads((path / CONTENT_FILE).read_text()).get("kind")
     except (OSError, ValueError, AttributeError):
         pass
-    for marker, kind in (("meta.json", "dataset"), ("pod.npz", "pod"), ("done.json", "impulse")):
+    for marker, kind in (("meta.json", "dataset"), ("pod.npz", "pod"), ("done.json", "impulse"),
+                         ("arrays.npz", "arrays")):
         if (path / marker).exists():
             return kind
     return None
