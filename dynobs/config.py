@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .compare.config import CompareConfig
+from .cost import LimitsConfig
 from .control import ControlConfig
 from .data.config import DataConfig
 from .galerkin.rom import GalerkinConfig
@@ -48,6 +49,7 @@ class RunConfig:
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     galerkin: GalerkinConfig = field(default_factory=GalerkinConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)  #: what a run may ask for (dynobs.cost)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
     task: str = "observer"  #: which task runs: observer | stability | verify_solver | control | compare
     progress: bool = True  #: progress bars on long work

@@ -73,14 +73,14 @@ def main(argv: list[str] | None = None) -> int:
     vg = None
     figures: list[Path] = []
     stab = dirs["stability"] / "metrics.json"
-    if stab.exists() and json.loads(stab.read_text()).get("status") == "ok":
-        m = json.loads(stab.read_text())
+    if stab.exists() and json.loads(stab.read_text(encoding="utf-8")).get("status") == "ok":
+        m = json.loads(stab.read_text(encoding="utf-8"))
         numbers.update(stability_numbers(m, str(dirs["stability"])))
         vg = m.get("group_velocity")
         figures += sorted(dirs["stability"].glob("fig*.png"))
     obs = dirs["observer"] / "metrics.json"
-    if obs.exists() and json.loads(obs.read_text()).get("status") == "ok":
-        numbers.update(observer_numbers(json.loads(obs.read_text()), str(dirs["observer"]), vg))
+    if obs.exists() and json.loads(obs.read_text(encoding="utf-8")).get("status") == "ok":
+        numbers.update(observer_numbers(json.loads(obs.read_text(encoding="utf-8")), str(dirs["observer"]), vg))
         figures += sorted(dirs["observer"].glob("fig*.png"))
     for name, key in (("fig10_nsnap", "ident.n_snap"), ("fig10_k", "pod.k")):
         if name in dirs and (dirs[name] / "summary.csv").exists():
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("control_energy", "control_cp"):
         f = dirs.get(name, out / name) / "metrics.json"
         if f.exists():
-            numbers.update(control_numbers(json.loads(f.read_text()), str(dirs[name])))
+            numbers.update(control_numbers(json.loads(f.read_text(encoding="utf-8")), str(dirs[name])))
             figures += sorted(dirs[name].glob("fig16_*.png"))
     notes = [f"Steps that did not finish: {', '.join(failed)} (see their run directories)."] if failed else []
     if "compare" in dirs and (dirs["compare"] / "report.md").exists():

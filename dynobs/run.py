@@ -82,6 +82,7 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
 
     from .checks import require_finite
     from .config import PLANNED_TASKS, check_known_keys, make_plan, validate_task
+    from .cost import check_cost
 
     try:
         tree = OmegaConf.to_container(dcfg, resolve=True)
@@ -93,6 +94,7 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
             cfg.stability.validate()
         elif cfg.task == "verify_solver":
             cfg.verify.validate()
+        check_cost(cfg)  # sizes and lengths against limits.*, before any plan or work
         plan = make_plan(cfg) if cfg.task in PLANNED_TASKS else None
         if cfg.task == "control":
             from .pipeline_control import check_control

@@ -232,7 +232,7 @@ def cached_dataset(
 
     def same_key(rec: Record) -> None:
         try:
-            got = json.loads((rec.path / "key.json").read_text())
+            got = json.loads((rec.path / "key.json").read_text(encoding="utf-8"))
         except (OSError, ValueError):
             raise DamagedEntry(rec.path, "key.json", "missing or unreadable") from None
         if got != want:

@@ -244,7 +244,7 @@ def _read_record(path: Path, kind: str | None) -> dict:
         raise DamagedEntry(path, CONTENT_FILE, "missing: the entry has no content id (written by an older "
                                                "dynobs, or its build was interrupted), so it is not trusted")
     try:
-        rec = json.loads(cfile.read_text())
+        rec = json.loads(cfile.read_text(encoding="utf-8"))
         files = rec["files"]
         ok = isinstance(files, dict) and rec.get("format") == CONTENT_FORMAT and \
             rec.get("content_id") == _content_id(rec["kind"], files)
@@ -322,7 +322,7 @@ def check_entry(path: Path | str, kind: str | None = None, *, full: bool = False
 def guess_kind(path: Path) -> str | None:
     """The kind of an entry directory, from its record or (if it has none) from its files."""
     try:
-        return json.loads((path / CONTENT_FILE).read_text()).get("kind")
+        return json.loads((path / CONTENT_FILE).read_text(encoding="utf-8")).get("kind")
     except (OSError, ValueError, AttributeError):
         pass
     for marker, kind in (("meta.json", "dataset"), ("pod.npz", "pod"), ("done.json", "impulse"),

@@ -360,7 +360,7 @@ def load_dataset(path: Path | str, *, record: Record | None = None, full: bool =
         record = check_entry(path, "dataset", full=full)
         if record is None:
             raise FileNotFoundError(f"{path} is not a dataset (it does not exist)")
-    meta = json.loads((path / "meta.json").read_text())
+    meta = json.loads((path / "meta.json").read_text(encoding="utf-8"))
     with np.load(path / "signals.npz") as f:
         sig = {k: f[k] for k in f.files}
     with np.load(path / "grid.npz") as f:

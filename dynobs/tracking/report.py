@@ -152,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("others", type=Path, nargs="*",
                     help="stability and control run directories and sweep directories")
     a = ap.parse_args(argv)
-    metrics = json.loads((a.run_dir / "metrics.json").read_text())
-    row = json.loads((a.run_dir / "row.json").read_text()) if (a.run_dir / "row.json").exists() else {}
+    metrics = json.loads((a.run_dir / "metrics.json").read_text(encoding="utf-8"))
+    row = json.loads((a.run_dir / "row.json").read_text(encoding="utf-8")) if (a.run_dir / "row.json").exists() else {}
     numbers: dict = {}
     vg = None
     for d in a.others:
@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
             for key in ("ident.n_snap", "pod.k"):
                 numbers.update(sweep_numbers(s, key, str(d)))
         elif (d / "metrics.json").exists():
-            m = json.loads((d / "metrics.json").read_text())
+            m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
             numbers.update(stability_numbers(m, str(d)))
             numbers.update(control_numbers(m, str(d)))
             vg = m.get("group_velocity", vg)

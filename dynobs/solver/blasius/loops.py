@@ -191,7 +191,7 @@ def impulse_response_state(system: BlasiusSystem, *, cache_dir: Path | None = No
         f, ck = part / "states.npy", part / "checkpoint.json"
         if ck.exists() and f.exists():
             states = np.load(f, mmap_mode="r+")
-            k0 = int(json.loads(ck.read_text())["k"])
+            k0 = int(json.loads(ck.read_text(encoding="utf-8"))["k"])
             log.info("resuming the full-state impulse response at lag %d/%d", k0, K)
         else:
             states = np.lib.format.open_memmap(f, mode="w+", dtype=np.float64, shape=(K + 1, system.n))

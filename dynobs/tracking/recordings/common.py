@@ -70,7 +70,7 @@ def run_identity(run_dir: Path, task: str, solver: str | None = None) -> Identit
     run_dir = Path(run_dir)
     row: dict[str, Any] = {}
     try:
-        row = json.loads((run_dir / "row.json").read_text())
+        row = json.loads((run_dir / "row.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         log.debug("no readable row.json in %s; the recording is named after the directory", run_dir)
     overrides = str(row.get("overrides") or "")
