@@ -1,6 +1,9 @@
-"""Fault injection: damaged caches, killed runs, concurrent runs, read-only caches, bad input.
+"""Fault injection: damaged caches, killed runs, concurrent runs, read-only caches, bad input, sweeps.
 
     python benchmarks/fault_injection.py [--root <checkout>] [--workdir DIR] [--only WORD]
+
+The faults of long sweeps (a full disk, damaged LQG gains, a killed multirun resumed, a
+killed job, a damaged results table, a C locale, ...) are in ``fault_injection_sweeps.py``.
 
 Each fault is applied to a copy of a clean cache (or to a run in flight), then
 ``python -m dynobs.run`` is run as a user would, and a clean follow-up run on the same
@@ -29,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from fault_injection_sweeps import sweep_battery
 
 GL = ["solver=ginzburg_landau", "progress=false", "tracking.rerun=false", "tracking.figures=false"]
 TINY = ["solver=blasius", "solver.grid=tiny", "data.learn_duration=15000", "data.test_duration=12000", "pod.k=30",
@@ -343,7 +347,11 @@ def battery(lab: Lab, only: str | None) -> list[dict]:
         record("read-only cache, empty", "gl", lab.run_read_only(GL, c), c)
 
     for bad in ("+seed=3", "++pod.kk=3", "seed=3", "ident.n_snap=-5", "pod.dt=nan", "solver.mu0=0.45",
-                "ident.past_horizon=100000", "ident=subspace ident.future_horizon=100000"):
+                "ident.past_horizon=100000", "ident=subspace ident.future_horizon=100000",
+                "pod.n_snap_pod=60000", "data.learn_duration=1e9", "solver.dt=1e-9", "data.learn_duration=1e308",
+                "experiment=control control.weight=1e300", "experiment=stability stability.n_stations=1000000",
+                "solver=blasius experiment=compare_estimators compare.estimators.lse_d.q=100000",
+                "solver=blasus", "+sweep=fig10_k"):
         if case("bad") or case(bad):
             c = work / "caches" / f"bad-{len(rows)}"
             o = lab.run(GL, c, bad.split())
@@ -352,6 +360,7 @@ def battery(lab: Lab, only: str | None) -> list[dict]:
                              status=o.status if o.run_dir.exists() else "(no run dir)",
                              trusted="no result" if o.status != "ok" else "NO", follow=""))
             print(f"  {rows[-1]}", flush=True)
+    sweep_battery(lab, lambda k: case(k) or (only or "").lower() == "sweeps", rows, fresh, record, refs, GL)
     return rows
 
 
@@ -359,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--root", type=Path, default=Path(__file__).resolve().parent.parent)
     ap.add_argument("--workdir", type=Path, default=None)
-    ap.add_argument("--only", default=None, help="run only the faults whose name contains this")
+    ap.add_argument("--only", default=None, help="run only the faults whose name contains this (sweeps: the sweep rows)")
     args = ap.parse_args(argv)
     work = args.workdir or Path(tempfile.mkdtemp(prefix="dynobs-faults-"))
     work.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,7 @@ import shutil
 import signal
 import socket
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -159,12 +160,14 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
     t0 = time.perf_counter()
     metrics: dict[str, Any] = {}
     started = False
+    stop = threading.Event()
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         write_json_atomic(run_dir / "row.json", {**row, **ident})
         write_json_atomic(run_dir / "metrics.json", {"status": "running", "host": ident["host"], "pid": ident["pid"],
                                                      "pid_start": ident["pid_start"]})
         started = True
+        _heartbeat(run_dir, stop)
         if table:
             _append(stem, {**row, **ident, "status": "running"}, refresh=False)
         result = task.run(cfg, plan) if task.plans else task.run(cfg)
@@ -183,6 +186,7 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
         _traceback_to_log_file(exc)
         raise
     finally:
+        stop.set()
         if previous is not None:  # a second SIGTERM must not cut the final record short
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
@@ -197,6 +201,24 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
     return metrics
+
+
+def _heartbeat(run_dir: Path, stop: threading.Event) -> None:
+    """Touch ``run_dir/heartbeat`` every minute until ``stop`` (how another host tells a crashed node's run)."""
+    from .tracking.tables import HEARTBEAT_SECONDS
+
+    beat = run_dir / "heartbeat"
+
+    def loop() -> None:
+        while True:
+            try:
+                beat.touch()
+            except OSError:
+                pass
+            if stop.wait(HEARTBEAT_SECONDS):
+                return
+
+    threading.Thread(target=loop, name="dynobs-heartbeat", daemon=True).start()
 
 
 def _append(stem: Path, row: dict[str, Any], *, refresh: bool) -> None:

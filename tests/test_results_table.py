@@ -68,3 +68,19 @@ def test_rebuild_from_the_run_directories(tmp_path):
     df = load_results(tmp_path / "outputs" / "results").set_index("run_id")
     assert df["status"].to_dict() == {"r0": "ok", "r1": "failed"}
     assert (tmp_path / "outputs" / "results.jsonl.bak").exists()
+
+
+def test_a_running_job_of_another_host_reads_incomplete_once_its_heartbeat_is_stale(tmp_path):
+    import os
+    import time
+
+    from dynobs.tracking.tables import STALE_SECONDS, resolve_status
+
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "heartbeat").touch()
+    row = {"status": "running", "host": "node-that-crashed", "pid": 1, "run_dir": str(run_dir)}
+    assert resolve_status(row) == "running"
+    old = time.time() - STALE_SECONDS - 5
+    os.utime(run_dir / "heartbeat", (old, old))
+    assert resolve_status(row) == "incomplete"

@@ -23,6 +23,7 @@ import json
 import logging
 import os
 import socket
+import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -108,9 +109,27 @@ def process_start(pid: int) -> int | None:
         return None
 
 
+#: a running job touches ``<run_dir>/heartbeat`` every HEARTBEAT_SECONDS (dynobs.run.execute)
+HEARTBEAT_SECONDS = 60.0
+#: a running job of another host whose heartbeat is older than this reads as incomplete (its node crashed)
+STALE_SECONDS = 600.0
+
+
 def resolve_status(row: dict[str, Any]) -> str:
-    """``row['status']``, with ``running`` read as ``incomplete`` when its process is gone."""
+    """``row['status']``, with ``running`` read as ``incomplete`` when its process is gone.
+
+    On this host the process is looked up; for a run of another host (a cluster node) its
+    heartbeat file is read: older than :data:`STALE_SECONDS`, the node has crashed or
+    the job was killed without a word.
+    """
     status = row.get("status") or "incomplete"
+    if status == "running" and row.get("host") != socket.gethostname() and row.get("run_dir"):
+        try:
+            age = time.time() - os.stat(Path(str(row["run_dir"])) / "heartbeat").st_mtime
+        except OSError:
+            age = None
+        if age is not None and age > STALE_SECONDS:
+            return "incomplete"
     if status == "running" and row.get("host") == socket.gethostname():
         pid = row.get("pid")
         if not isinstance(pid, (int, float)) or not _pid_alive(int(pid)):
