@@ -104,7 +104,7 @@ def sweep_battery(lab, case, rows, fresh, record, refs, GL):
         dirs = sorted(d.name for d in s.iterdir() if d.is_dir() and not d.name.startswith("."))
         good = rc == 0 and "4 jobs, 4 ok" in line and dirs == ["0", "1", "2", "3"] and not orphans
         add("SIGKILL of a multirun's parent after 2 of 4 jobs", f"orphans {len(orphans)}; resume: {line}",
-            _summary(s), "yes" if good else "NO", "resumed in the same directory" if good else "")
+            _summary(s), "yes" if good else "NO", "ok, resumed in the same directory" if good else "")
 
     if case("worker"):  # one job's process SIGKILLed (what the OOM killer does)
         c = fresh("gl", "sweep-oom")
@@ -164,7 +164,7 @@ def sweep_battery(lab, case, rows, fresh, record, refs, GL):
             t = pd.read_parquet(work / "results.parquet")
             in_table = t.loc[t["run_dir"] == str(o.run_dir), "status"].tolist()
             warned = [ln.split("] - ", 1)[-1] for ln in o.out.splitlines() if "skipped" in ln]
-            add(name, (warned[0][:120] if warned else o.saw()), f"{o.status} (parquet: {in_table})",
+            add(name, (warned[-1][:120] if warned else o.saw()), f"{o.status} (parquet: {in_table})",
                 "yes" if o.fit == refs["gl"] and in_table == ["ok"] else "NO")
 
     if case("locale"):

@@ -301,8 +301,16 @@ def main() -> None:
 
     Hydra re-raises its errors (``HYDRA_FULL_ERROR=1``, set here unless the user set it)
     and :func:`dynobs.cli_errors.describe_error` names them: ``config error`` (exit 2) only
-    for the config, ``error`` (exit 1) for the rest.
+    for the config, ``error`` (exit 1) for the rest. Ctrl-C before the run starts is one line.
     """
+    try:
+        _main()
+    except KeyboardInterrupt:
+        print("interrupted (Ctrl-C) before the run started; nothing was computed", file=sys.stderr)
+        raise SystemExit(130) from None
+
+
+def _main() -> None:
     from .cli_errors import describe_error, refuse_argv, take_over_hydra_errors
     from .sweep_jobs import child_job
 

@@ -6,8 +6,9 @@
 # Run (2 parallel jobs, local):
 #   python -m dynobs.run -m +sweep=fig10_k
 # It aggregates itself at the end (summary.csv, results.parquet/csv, fig10_k.png in the
-# sweep directory); if a job failed, Hydra skips that, so aggregate by hand:
-#   python -m dynobs.sweep outputs/multirun/<date>/<time>_fig10_k
+# sweep directory); a failed or killed job does not stop the others, and a sweep cut short
+# (a wall-time, a kill) runs its missing jobs into the same directory with
+#   python -m dynobs.sweep outputs/multirun/<date>/<time>_fig10_k --resume
 # On a SLURM cluster add hydra/launcher=slurm. With solver=ginzburg_landau it takes ~1 min.
 experiment: fig10_k
 tracking:

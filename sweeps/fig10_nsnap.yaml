@@ -6,8 +6,9 @@
 # Run (2 parallel jobs, local):
 #   python -m dynobs.run -m +sweep=fig10_nsnap
 # It aggregates itself at the end (summary.csv, results.parquet/csv, fig10_n_snap.png in the
-# sweep directory); if a job failed, Hydra skips that, so aggregate by hand:
-#   python -m dynobs.sweep outputs/multirun/<date>/<time>_fig10_nsnap
+# sweep directory); a failed or killed job does not stop the others, and a sweep cut short
+# (a wall-time, a kill) runs its missing jobs into the same directory with
+#   python -m dynobs.sweep outputs/multirun/<date>/<time>_fig10_nsnap --resume
 # On a SLURM cluster add hydra/launcher=slurm. With solver=ginzburg_landau it takes ~1 min.
 # N_snap starts at 750: with k = 90 the past-input instruments need p >= 90 block rows and more
 # Hankel columns than rows, N_snap - p - f + 1 >= 1.1 (p + f (1 + k)), impossible below ~720 at f = 5.

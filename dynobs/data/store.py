@@ -188,7 +188,8 @@ def reserve_space(path: Path) -> None:
             if free < size:
                 raise OSError(28, f"{size / 2**30:.2f} GiB needed, {free / 2**30:.2f} GiB free", str(path))
     except OSError as exc:
-        raise OSError(exc.errno, f"{exc.strerror or exc} (reserving {size / 2**30:.2f} GiB for {path.name})",
+        amount = f"{size / 2**30:.2f} GiB" if size >= 2**28 else f"{size / 2**20:.1f} MiB"
+        raise OSError(exc.errno, f"{exc.strerror or exc} (reserving {amount} for {path.name})",
                       str(path)) from None
     finally:
         os.close(fd)
