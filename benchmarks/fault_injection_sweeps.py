@@ -208,7 +208,11 @@ def sweep_battery(lab, case, rows, fresh, record, refs, GL):
 
     if case("Ctrl-C"):
         c = fresh("gl", "ctrlc")
-        p, run_dir = lab.start(GL, c)
+        lab.n += 1
+        run_dir = work / "runs" / f"r{lab.n:03d}"
+        p = subprocess.Popen([sys.executable, "-m", "dynobs.run", *lab.args(GL, c, [], run_dir)], cwd=work,
+                             env=lab.env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
         time.sleep(1.0)
         p.send_signal(signal.SIGINT)
         o = lab.finish(p, run_dir)
