@@ -5,12 +5,12 @@ Usage (paper grid from the shared cache; one JSON argument):
       "noises": [0.0, 0.01], "sections": [0, 1, 2], "variants": {"hq": {}, "fpe": {"horizon_criterion": "fpe"}}}'
 Each variant sets ident.* keys; prints mean ± std over the sections, the oracle's FIT_E, the chosen P.
 """
-import sys, json, time, dataclasses, copy
+import sys, json, time, copy
 import numpy as np
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent.parent / "tests"))
 from conftest import compose
 from dynobs.run import prepare
-from dynobs import stages as pl, validation as val, observer as obs, ident as ident_mod
+from dynobs import stages as pl, validation as val, observer as obs
 from dynobs.config import make_plan
 from pathlib import Path
 
@@ -23,7 +23,7 @@ def main(base, noises, sections, variants):
         pr = pl.get_pod(cfg, plan, learn, test, cache)
         try:
             orc = pl.oracle_metrics(cfg, plan, test, pr, cache)["fit_energy_oracle"]
-        except Exception as e:
+        except Exception:
             orc = float("nan")
         for name, ov in variants.items():
             fits, Ps, ts = [], [], []

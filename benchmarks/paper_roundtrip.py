@@ -28,7 +28,6 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from dynobs import observer as obs  # noqa: E402
 from dynobs import stages as P  # noqa: E402
-from dynobs.tasks import observer as T_obs
 from dynobs import validation as val  # noqa: E402
 from dynobs.config import make_plan, register_configs  # noqa: E402
 from dynobs.data.open_format import export_zarr  # noqa: E402

@@ -20,6 +20,7 @@ from typing import Any
 from .checks import require_finite
 from .compare.config import CompareConfig
 from .control.config import ControlConfig
+from .cost import LimitsConfig
 from .data.config import DataConfig
 from .galerkin.config import GalerkinConfig
 from .ident.config import IdentConfig
@@ -92,6 +93,7 @@ class RunConfig:
     verify: VerifyConfig = field(default_factory=VerifyConfig)
     galerkin: GalerkinConfig = field(default_factory=GalerkinConfig)
     compare: CompareConfig = field(default_factory=CompareConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)  #: what a run may ask for (dynobs.cost)
     experiment: str = "default"  #: name of the experiment (set by conf/experiment/*.yaml)
     task: str = "observer"  #: which task runs (:data:`dynobs.tasks.TASKS`): observer | stability | verify_solver | control | compare
     progress: bool = True  #: progress bars on long work

@@ -1,24 +1,20 @@
-"""Atomic writes, content hashes and the content-addressed cache.
+"""The content-addressed cache: entries built once, sealed, and checked every time they are opened.
 
-The one copy of what every stage that writes to disk needs:
+Atomic writes and :func:`config_hash` (which names cache entries) live in
+:mod:`dynobs.data.atomic` and are re-exported here.
 
-* :func:`atomic_path` — write to a temporary name next to the target, rename when
-  complete (:func:`os.replace`), so a reader never sees a half-written file; with
-  :func:`write_json_atomic`, :func:`save_npz_atomic`, :func:`write_text_atomic`;
-* :func:`config_hash` — a stable short hash of a JSON-serialisable mapping
-  (keys sorted), which names cache entries;
 * :func:`cached_entry` — an entry (a directory named by the hash of what it was computed
   from) that is built once, under a file lock so that parallel jobs asking for it build
   it once, and checked against its content id (:mod:`dynobs.data.integrity`) every time
   it is opened. A sound entry is read without a lock (a read-only cache is usable); a
   damaged or incomplete one is rebuilt with a warning naming the file at fault, or, if
   the cache cannot be written, refused with one line saying which file and how to
-  rebuild it. :func:`cached_dataset` is the entry of a simulated dataset.
+  rebuild it. :func:`cached_dataset` is the entry of a simulated dataset,
+  :func:`cached_arrays` the entry of a few computed arrays (e.g. controller gains).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
@@ -32,65 +28,14 @@ from typing import Any
 import numpy as np
 from filelock import FileLock, Timeout
 
+from .atomic import _json_default, atomic_path, config_hash, save_npz_atomic, write_json_atomic, write_text_atomic
 from .integrity import DamagedEntry, Record, check_entry, seal
+from .store import load_dataset
 
 log = logging.getLogger(__name__)
 
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"cannot serialise {type(o).__name__} as JSON")
-
-
-def config_hash(payload: Mapping[str, Any]) -> str:
-    """Stable short hash (16 hex digits of SHA-256) of a JSON-serialisable mapping, keys sorted."""
-    text = json.dumps(payload, sort_keys=True, default=_json_default)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-@contextmanager
-def atomic_path(path: Path | str, suffix: str = "") -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; rename it to ``path`` if the block succeeds.
-
-    ``suffix`` is appended to the temporary name (e.g. ``".npz"`` for writers that
-    add an extension when it is missing). On an exception the temporary file is
-    removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}{suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def write_json_atomic(path: Path | str, obj: Any) -> None:
-    """Write ``obj`` as indented JSON (keys sorted) to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default))
-
-
-def write_text_atomic(path: Path | str, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-
-
-def save_npz_atomic(path: Path | str, **arrays: np.ndarray) -> None:
-    """``np.savez(path, **arrays)`` atomically (``path`` should end in ``.npz``)."""
-    with atomic_path(path, ".npz") as tmp:
-        np.savez(tmp, **arrays)
-
-
+__all__ = ["CacheUnusable", "atomic_path", "cached_arrays", "cached_dataset", "cached_entry", "config_hash", "discard", "publish",
+           "save_npz_atomic", "write_json_atomic", "write_text_atomic"]
 
 
 class CacheUnusable(RuntimeError):
@@ -232,6 +177,7 @@ def cached_entry(
         try:
             build(path)
         except OSError as exc:  # a full disk, a quota, permissions inside the cache
+            _remove(path.with_name(path.name + ".partial"))  # what was written of it is of no use
             raise CacheUnusable(f"building {what} {path} failed: {exc}; free space there or set {key} to "
                                 "another directory") from exc
         rec = check_entry(path, kind)
@@ -281,14 +227,12 @@ def cached_dataset(
     simulating the same data twice; a caller waiting for a killed one takes over (the
     lock dies with its holder) and resumes from its checkpoint if the solver has one.
     """
-    from .store import load_dataset
-
     path = Path(cache_dir) / f"{label}-{config_hash(key)}"
     want = json.loads(json.dumps(dict(key), sort_keys=True, default=_json_default))
 
     def same_key(rec: Record) -> None:
         try:
-            got = json.loads((rec.path / "key.json").read_text())
+            got = json.loads((rec.path / "key.json").read_text(encoding="utf-8"))
         except (OSError, ValueError):
             raise DamagedEntry(rec.path, "key.json", "missing or unreadable") from None
         if got != want:
@@ -310,3 +254,46 @@ def cached_dataset(
         raise ValueError(f"{what}: the simulation produced NaN or Inf (in {', '.join(rec.nonfinite_files())}); "
                          "the solver config is unstable or overflows: check solver.*")
     return load_dataset(path, record=rec)
+
+
+def cached_arrays(
+    path: Path | str,
+    compute: Callable[[], Mapping[str, np.ndarray]],
+    *,
+    what: str,
+    accept: Callable[[Mapping[str, np.ndarray]], str | None] | None = None,
+) -> dict[str, np.ndarray]:
+    """A few named arrays computed once and kept as a sealed entry (``<path>/arrays.npz``).
+
+    Checked like every entry (:func:`cached_entry`, kind ``arrays``): an entry whose file
+    was altered, cut or replaced is rebuilt with a warning; ``python -m dynobs.data verify``
+    sees it.
+
+    Parameters
+    ----------
+    path : path
+        The entry directory (a label and the hash of what determines the arrays).
+    compute : callable() -> mapping name -> ndarray
+    what : str
+        What the arrays are, for messages.
+    accept : callable(arrays) -> str or None, optional
+        Why sound arrays do not serve (e.g. a shape that is not the system's), or None.
+    """
+    path = Path(path)
+
+    def build(p: Path) -> None:
+        partial = p.with_name(p.name + ".partial")
+        partial.mkdir(parents=True, exist_ok=True)
+        save_npz_atomic(partial / "arrays.npz", **{k: np.asarray(v) for k, v in compute().items()})
+        publish(partial, p, "arrays")
+
+    def read(rec: Record) -> dict[str, np.ndarray]:
+        with np.load(rec.path / "arrays.npz") as z:
+            return {k: z[k] for k in z.files}
+
+    def serves(rec: Record) -> str | None:
+        if not rec.finite:
+            raise DamagedEntry(rec.path, "arrays.npz", "holds NaN or Inf")
+        return accept(read(rec)) if accept is not None else None
+
+    return read(cached_entry(path, build, kind="arrays", what=what, accept=serves))

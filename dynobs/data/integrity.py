@@ -39,13 +39,15 @@ from typing import Any
 
 import numpy as np
 
+from .atomic import write_json_atomic
+
 log = logging.getLogger(__name__)
 
 CONTENT_FILE = "content.json"
 CONTENT_FORMAT = 1
 #: files checked by size and time stamps between full checks (everything else is hashed on every load)
 BULK_FILES = ("snapshots.npy",)
-KINDS = ("dataset", "pod", "impulse")
+KINDS = ("dataset", "pod", "impulse", "arrays")
 #: name prefixes of the state a resumable build keeps next to an entry's files (not content)
 BUILD_STATE = ("checkpoint", "signals_partial")
 _CHUNK = 1 << 25  # bytes read at a time when hashing a bulk file
@@ -220,8 +222,6 @@ def seal(directory: Path | str, kind: str, info: dict | None = None) -> Record:
     -------
     Record
     """
-    from .cache import write_json_atomic
-
     if kind not in KINDS:
         raise ValueError(f"kind={kind!r} is not one of {KINDS}")
     directory = Path(directory)
@@ -244,7 +244,7 @@ def _read_record(path: Path, kind: str | None) -> dict:
         raise DamagedEntry(path, CONTENT_FILE, "missing: the entry has no content id (written by an older "
                                                "dynobs, or its build was interrupted), so it is not trusted")
     try:
-        rec = json.loads(cfile.read_text())
+        rec = json.loads(cfile.read_text(encoding="utf-8"))
         files = rec["files"]
         ok = isinstance(files, dict) and rec.get("format") == CONTENT_FORMAT and \
             rec.get("content_id") == _content_id(rec["kind"], files)
@@ -313,8 +313,6 @@ def check_entry(path: Path | str, kind: str | None = None, *, full: bool = False
             restamped = True
     if restamped:  # the content is unchanged: remember the new time stamps (best effort: may be read-only)
         try:
-            from .cache import write_json_atomic
-
             write_json_atomic(path / CONTENT_FILE, rec)
         except OSError:
             pass
@@ -324,10 +322,11 @@ def check_entry(path: Path | str, kind: str | None = None, *, full: bool = False
 def guess_kind(path: Path) -> str | None:
     """The kind of an entry directory, from its record or (if it has none) from its files."""
     try:
-        return json.loads((path / CONTENT_FILE).read_text()).get("kind")
+        return json.loads((path / CONTENT_FILE).read_text(encoding="utf-8")).get("kind")
     except (OSError, ValueError, AttributeError):
         pass
-    for marker, kind in (("meta.json", "dataset"), ("pod.npz", "pod"), ("done.json", "impulse")):
+    for marker, kind in (("meta.json", "dataset"), ("pod.npz", "pod"), ("done.json", "impulse"),
+                         ("arrays.npz", "arrays")):
         if (path / marker).exists():
             return kind
     return None

@@ -7,7 +7,9 @@ a file lock, so the cost of a run does not grow with the history and parallel jo
 not lose each other's rows. :func:`load_results` reads it as a tidy frame, the last row
 of each run; a ``running`` row whose process is gone (killed by SIGKILL, or a crashed
 node) reads as ``incomplete``. ``<stem>.parquet`` and ``<stem>.csv`` are refreshed from it
-(atomically) after every run, for people who open tables by hand.
+(atomically, outside the lock) at the end of every lone run and once at the end of a sweep,
+for people who open tables by hand; ``python -m dynobs.results rebuild`` makes the table
+again from the run directories.
 
 A sweep is aggregated from its own job directories (``metrics.json`` + ``row.json`` per
 job): :func:`aggregate_sweep` writes ``results.parquet``/``.csv`` and ``summary.csv``
@@ -18,8 +20,10 @@ the swept parameter) in the sweep directory.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import socket
+import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -28,7 +32,9 @@ import numpy as np
 import pandas as pd
 from filelock import FileLock
 
-from dynobs.data.cache import atomic_path, write_text_atomic
+from dynobs.data.atomic import atomic_path, write_text_atomic
+
+log = logging.getLogger(__name__)
 
 #: config keys always present in a row of each task, besides the run's own overrides
 CORE_KEYS: dict[str, tuple[str, ...]] = {
@@ -48,6 +54,8 @@ CORE_KEYS: dict[str, tuple[str, ...]] = {
 SECTION_KEY = "ident.section"
 METRICS = ("fit_energy", "fit_energy_oracle", "fit_mse", "fit_mse_oracle", "fit_y1", "fit_y10", "fit_cp", "rho_A_s", "rho_A_w")
 FINAL_STATUSES = ("ok", "failed", "killed", "diverged")
+#: statuses of a job that left no result
+NOT_RUN = ("failed", "killed", "incomplete", "never-started")
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -101,9 +109,27 @@ def process_start(pid: int) -> int | None:
         return None
 
 
+#: a running job touches ``<run_dir>/heartbeat`` every HEARTBEAT_SECONDS (dynobs.run.execute)
+HEARTBEAT_SECONDS = 60.0
+#: a running job of another host whose heartbeat is older than this reads as incomplete (its node crashed)
+STALE_SECONDS = 600.0
+
+
 def resolve_status(row: dict[str, Any]) -> str:
-    """``row['status']``, with ``running`` read as ``incomplete`` when its process is gone."""
+    """``row['status']``, with ``running`` read as ``incomplete`` when its process is gone.
+
+    On this host the process is looked up; for a run of another host (a cluster node) its
+    heartbeat file is read: older than :data:`STALE_SECONDS`, the node has crashed or
+    the job was killed without a word.
+    """
     status = row.get("status") or "incomplete"
+    if status == "running" and row.get("host") != socket.gethostname() and row.get("run_dir"):
+        try:
+            age = time.time() - os.stat(Path(str(row["run_dir"])) / "heartbeat").st_mtime
+        except OSError:
+            age = None
+        if age is not None and age > STALE_SECONDS:
+            return "incomplete"
     if status == "running" and row.get("host") == socket.gethostname():
         pid = row.get("pid")
         if not isinstance(pid, (int, float)) or not _pid_alive(int(pid)):
@@ -124,37 +150,71 @@ def json_value(v: Any) -> Any:
     return v
 
 
-def append_row(stem: Path | str, row: dict[str, Any]) -> None:
-    """Append ``row`` to ``<stem>.jsonl`` (locked) and refresh ``<stem>.parquet`` / ``.csv``."""
+def table_file(stem: Path | str, ext: str) -> Path:
+    """``<stem><ext>``: the extension appended, never replacing a dot in the name (``x.v1`` -> ``x.v1.jsonl``)."""
+    stem = Path(stem)
+    return stem.with_name(stem.name + ext)
+
+
+def append_row(stem: Path | str, row: dict[str, Any], *, refresh: bool = True) -> None:
+    """Append ``row`` to ``<stem>.jsonl`` (one locked write of one line), then refresh the views.
+
+    The locked part does not grow with the history: one line is written (after a newline
+    if the file ends in a line cut by a crash, so the row never merges into it).
+    ``refresh`` rewrites ``<stem>.parquet``/``.csv`` from the whole table afterwards,
+    outside the lock (sweeps pass False and refresh once at their end).
+    """
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     line = json.dumps({k: json_value(v) for k, v in row.items()}, sort_keys=True, default=str)
-    with FileLock(str(stem) + ".lock"):
-        with open(stem.with_suffix(".jsonl"), "a", encoding="utf-8") as f:
-            f.write(line + "\n")
+    path = table_file(stem, ".jsonl")
+    with FileLock(str(table_file(stem, ".lock"))):
+        with open(path, "ab") as f:
+            if f.tell() > 0:
+                with open(path, "rb") as r:
+                    r.seek(-1, os.SEEK_END)
+                    if r.read(1) != b"\n":
+                        f.write(b"\n")
+            f.write((line + "\n").encode("utf-8"))
             f.flush()
             os.fsync(f.fileno())
-        df = load_results(stem)
+    if refresh:
+        refresh_table(stem)
+
+
+def refresh_table(stem: Path | str) -> pd.DataFrame:
+    """Rewrite ``<stem>.parquet`` and ``<stem>.csv`` from ``<stem>.jsonl`` (atomically); the table."""
+    df = load_results(stem)
+    if not df.empty:
         write_table(df, stem)
+    return df
 
 
 def load_results(stem: Path | str) -> pd.DataFrame:
-    """The results table: the last row of every run in ``<stem>.jsonl``, statuses resolved."""
-    path = Path(stem).with_suffix(".jsonl")
+    """The results table: the last row of every run in ``<stem>.jsonl``, statuses resolved.
+
+    A line that is not a JSON object (cut by a full disk, overwritten, not UTF-8) is
+    skipped with a warning naming the file and the line number; it never hides the others.
+    """
+    path = table_file(stem, ".jsonl")
     if not path.exists():
         return pd.DataFrame()
     rows: dict[str, dict[str, Any]] = {}
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            line = line.strip()
-            if not line:
+    with open(path, "rb") as f:
+        for number, raw in enumerate(f, start=1):
+            raw = raw.strip()
+            if not raw:
                 continue
             try:
-                r = json.loads(line)
-            except json.JSONDecodeError:  # a line cut by a crash mid-write
+                r = json.loads(raw.decode("utf-8"))
+                if not isinstance(r, dict):
+                    raise ValueError(f"a JSON {type(r).__name__}, not an object")
+            except (UnicodeDecodeError, ValueError) as exc:
+                why = "not UTF-8" if isinstance(exc, UnicodeDecodeError) else str(exc).split(":")[0]
+                log.warning("%s line %d skipped (%s): %.60r", path, number, why, raw)
                 continue
             rid = r.get("run_id") or r.get("run_dir")
-            rows[rid] = {**rows.get(rid, {}), **r}
+            rows[str(rid)] = {**rows.get(str(rid), {}), **r}
     for r in rows.values():
         r["status"] = resolve_status(r)
     return tidy(pd.DataFrame(list(rows.values())))
@@ -181,7 +241,7 @@ def write_table(df: pd.DataFrame, stem: Path | str) -> tuple[Path, Path]:
                                   if isinstance(v, (list, dict)) else str(v))
     paths = []
     for ext in (".parquet", ".csv"):
-        final = stem.with_suffix(ext)
+        final = table_file(stem, ext)
         with atomic_path(final, ext) as tmp:
             if ext == ".parquet":
                 df.to_parquet(tmp, index=False)
@@ -191,30 +251,66 @@ def write_table(df: pd.DataFrame, stem: Path | str) -> tuple[Path, Path]:
     return paths[0], paths[1]
 
 
-def collect_runs(root: Path | str) -> pd.DataFrame:
-    """One row per job directory below ``root`` (``row.json`` + ``metrics.json``).
+def _read_json(path: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """(the JSON object in ``path``, None), or (None, why it cannot be read)."""
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None, f"no {path.name}"
+    except (OSError, ValueError) as exc:  # unreadable, cut, not UTF-8
+        return None, f"{path.name} unreadable ({type(exc).__name__})"
+    if not isinstance(obj, dict):
+        return None, f"{path.name} is not a JSON object"
+    return obj, None
 
-    A job that wrote ``row.json`` but whose ``metrics.json`` is missing or still says
-    ``running`` with its process gone is ``incomplete`` (killed by SIGKILL).
+
+def job_row(run_dir: Path) -> dict[str, Any]:
+    """One job's row from its directory (``row.json`` + ``metrics.json``), whatever state they are in.
+
+    A job whose ``metrics.json`` is missing, unreadable, or still says ``running`` with its
+    process gone is ``incomplete`` (killed by SIGKILL, or its node crashed); the row says
+    which file was at fault. ``run_dir`` is where the job is now (a moved sweep reads).
     """
+    row, _ = _read_json(run_dir / "row.json")
+    metrics, why = _read_json(run_dir / "metrics.json")
+    if metrics is None:
+        metrics = {"status": "incomplete", "error": f"{why} (killed?)"}
+    r = {**(row or {}), **metrics, "run_dir": str(run_dir)}
+    r["status"] = resolve_status(r)
+    if r["status"] == "incomplete" and not r.get("error"):
+        r["error"] = "the run was killed before it finished (no final metrics)"
+    return r
+
+
+def collect_runs(root: Path | str) -> pd.DataFrame:
+    """One row per job directory below ``root`` (``row.json`` + ``metrics.json``; :func:`job_row`).
+
+    Directories whose name starts with a dot (earlier attempts of resumed jobs) are skipped.
+    """
+    root = Path(root)
+    rows = [job_row(f.parent) for f in sorted(root.rglob("row.json"))
+            if not any(part.startswith(".") for part in f.parent.relative_to(root).parts)]
+    return tidy(pd.DataFrame(rows))
+
+
+def collect_sweep(sweep_dir: Path | str, record: dict[str, Any]) -> pd.DataFrame:
+    """One row per planned job of a sweep (its record, ``sweep.json``), in the planned order.
+
+    A planned job with no directory, or one that never wrote its ``row.json``, is
+    ``never-started``, with the keys of its overrides.
+    """
+    sweep_dir = Path(sweep_dir)
     rows = []
-    for rfile in sorted(Path(root).rglob("row.json")):
-        run_dir = rfile.parent
-        try:
-            row = json.loads(rfile.read_text())
-        except json.JSONDecodeError:
-            row = {}
-        mfile = run_dir / "metrics.json"
-        metrics: dict[str, Any] = {"status": "incomplete", "error": "no metrics.json (killed?)"}
-        if mfile.exists():
-            try:
-                metrics = json.loads(mfile.read_text())
-            except json.JSONDecodeError:
-                metrics = {"status": "incomplete", "error": "metrics.json unreadable"}
-        r = {"run_dir": str(run_dir), **row, **metrics}
-        r["status"] = resolve_status(r)
-        if r["status"] == "incomplete" and not r.get("error"):
-            r["error"] = "the run was killed before it finished (no final metrics)"
+    for job in record["planned"]:
+        run_dir = sweep_dir / str(job["subdir"])
+        planned = {k.lstrip("+~"): v for k, _, v in (o.partition("=") for o in job["overrides"])
+                   if not k.lstrip("+~").startswith("hydra")}
+        if (run_dir / "row.json").exists() or (run_dir / "metrics.json").exists():
+            r = {**planned, **job_row(run_dir)}
+        else:
+            r = {**planned, "status": "never-started", "error": "the job never started (the sweep was stopped "
+                 "before it)", "run_dir": str(run_dir), "overrides": " ".join(job["overrides"])}
+        r["job"] = int(job["num"])
         rows.append(r)
     return tidy(pd.DataFrame(rows))
 
@@ -240,7 +336,10 @@ def summarize(df: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
         row: dict[str, Any] = dict(zip(keys, point))
         row["n_jobs"] = len(g)
         row["n_ok"] = len(good)
-        row["n_failed"] = int(g["status"].isin(["failed", "killed", "incomplete"]).sum())
+        # n_failed: every job without a result (failed, killed, incomplete, never started)
+        row["n_failed"] = int(g["status"].isin(NOT_RUN).sum())
+        for st in NOT_RUN[1:]:
+            row[f"n_{st.replace('-', '_')}"] = int((g["status"] == st).sum())
         # a diverged observer has a non-finite FIT: count it rather than let the mean skip it
         n_div = int((g["status"] == "diverged").sum())
         if len(good) and "fit_energy" in good:
@@ -264,14 +363,29 @@ def saturation(summary: pd.DataFrame, key: str, tol: float = 1.0) -> float | Non
     return float(s.loc[s["fit_energy_mean"] >= best - tol, key].iloc[0])
 
 
-def aggregate_sweep(sweep_dir: Path | str) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
-    """Results table and ``summary.csv`` of one sweep directory; returns (results, summary, swept keys)."""
+def aggregate_sweep(sweep_dir: Path | str, record: dict[str, Any] | None = None
+                    ) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
+    """Results table and ``summary.csv`` of one sweep directory; returns (results, summary, swept keys).
+
+    With the sweep's record (``sweep.json``) every planned job has a row, and the swept
+    keys are the record's; without one (a sweep of an older dynobs, which has Hydra's
+    ``multirun.yaml``) the job directories found are read and the keys that vary are taken.
+    A directory that is neither (a run directory, a day folder) is refused before anything
+    is written into it.
+    """
     sweep_dir = Path(sweep_dir)
-    df = collect_runs(sweep_dir)
+    if record is None and not (sweep_dir / "multirun.yaml").exists():
+        raise ValueError(f"{sweep_dir} is not a sweep directory (it has no sweep.json nor multirun.yaml); "
+                         "give the directory of one multirun, outputs/multirun/<date>/<time>_<name>")
+    df = collect_sweep(sweep_dir, record) if record is not None else collect_runs(sweep_dir)
     if df.empty:
         raise ValueError(f"{sweep_dir} holds no job directory with a row.json; is it a sweep directory?")
     write_table(df, sweep_dir / "results")
-    keys = swept_keys(df) or [SECTION_KEY]
+    if record is not None:
+        keys = [k for k in record.get("swept", []) if k != SECTION_KEY and k in df.columns]
+    else:
+        keys = swept_keys(df)
+    keys = keys or [next(k for k in (SECTION_KEY, "job", "run_dir") if k in df.columns)]
     summary = summarize(df, keys)
     write_text_atomic(sweep_dir / "summary.csv", summary.to_csv(index=False))
     return df, summary, keys
