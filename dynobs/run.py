@@ -63,6 +63,7 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
     from .checks import require_finite
     from .config import check_known_keys, make_plan
     from .cost import check_cost
+    from .sources import get_source
     from .tasks import get_task
 
     try:
@@ -72,6 +73,8 @@ def prepare(dcfg: Any) -> tuple[Any, dict[str, Any], Any]:
         cfg = OmegaConf.to_object(dcfg)
         task = get_task(cfg.task)
         cfg.tracking.validate()
+        if task.PLANNED:  # the source fills what it reads from its data (a file's dt) before the sizes are costed
+            get_source(cfg.solver.name).validate(cfg.solver)
         check_cost(cfg)  # sizes and lengths against limits.*, before any plan or work
         plan = make_plan(cfg) if task.PLANNED else None
         task.check(cfg, plan)

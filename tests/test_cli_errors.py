@@ -27,7 +27,7 @@ def cli(args, cwd, env=None, timeout=120):
 
 
 @pytest.mark.parametrize("args, expect", [
-    (["solver=blasus"], ["config error: solver=blasus", "blasius, ginzburg_landau", "did you mean blasius"]),
+    (["solver=blasus"], ["config error: solver=blasus", "blasius, file, ginzburg_landau", "did you mean blasius"]),
     (["-m", "+sweep=fig10_nsap"], ["config error: sweep=fig10_nsap", "fig10_k", "did you mean fig10_nsnap"]),
     (["-m", "sweep=fig10_k"], ["config error:", "+sweep=fig10_k"]),
     (["+sweep=fig10_k"], ["config error:", "add -m"]),
