@@ -136,6 +136,21 @@ class POD:
         return POD(self.modes[:, :k], self.eigenvalues, self.weights, self.total_energy, self.info)
 
 
+def check_inputs(weights: np.ndarray, n_space: int, m: int, k: int) -> np.ndarray:
+    """The quadrature weights as floats, checked against ``n_space`` points, and ``k`` against ``m`` snapshots.
+
+    Raises ``ValueError`` for weights of the wrong shape or not positive, or k outside [1, m].
+    """
+    weights = np.asarray(weights, dtype=float)
+    if weights.shape != (n_space,):
+        raise ValueError(f"weights have shape {weights.shape}, expected ({n_space},)")
+    if np.any(weights <= 0):
+        raise ValueError("POD quadrature weights must be positive")
+    if not 1 <= k <= m:
+        raise ValueError(f"pod.k={k} must lie in [1, {m}] (the number of snapshots pod.n_snap_pod)")
+    return weights
+
+
 def compute_pod(
     X: np.ndarray,
     weights: np.ndarray,
@@ -172,13 +187,7 @@ def compute_pod(
         If shapes disagree, weights are not positive, or k is out of range.
     """
     n_space, m = X.shape
-    weights = np.asarray(weights, dtype=float)
-    if weights.shape != (n_space,):
-        raise ValueError(f"weights have shape {weights.shape}, expected ({n_space},)")
-    if np.any(weights <= 0):
-        raise ValueError("POD quadrature weights must be positive")
-    if not 1 <= k <= m:
-        raise ValueError(f"pod.k={k} must lie in [1, {m}] (the number of snapshots pod.n_snap_pod)")
+    weights = check_inputs(weights, n_space, m, k)
     sw = np.sqrt(weights)
     K = np.zeros((m, m))
     for i in range(0, n_space, chunk):

@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from .pod import POD, fix_signs, modes_from_gram
+from .pod import POD, check_inputs, fix_signs, modes_from_gram
 
 log = logging.getLogger(__name__)
 
@@ -249,13 +249,7 @@ def _check(snapshots: Any, weights: np.ndarray, k: int, layout: str, rows: slice
     n_time, n_space = snapshot_shape(snapshots, layout)
     rows = slice(0, n_time) if rows is None else rows
     m = len(range(*rows.indices(n_time)))
-    weights = np.asarray(weights, dtype=float)
-    if weights.shape != (n_space,):
-        raise ValueError(f"weights have shape {weights.shape}, expected ({n_space},)")
-    if np.any(weights <= 0):
-        raise ValueError("POD quadrature weights must be positive")
-    if not 1 <= k <= m:
-        raise ValueError(f"pod.k={k} must lie in [1, {m}] (the number of snapshots pod.n_snap_pod)")
+    weights = check_inputs(weights, n_space, m, k)
     return rows, m, n_space, weights
 
 
