@@ -69,6 +69,18 @@ class WienerPredictor:
         return ssig.oaconvolve(self.taps, s[None, :], axes=1)[:, : s.size]
 
 
+def default_n_fft(n_lags: int) -> int:
+    """The frequency grid of :func:`wiener_predictor` for responses of ``n_lags`` = K+1 lags:
+    2^ceil(log2(16 (K+1))), at least 2^14."""
+    return max(2**14, 1 << int(np.ceil(np.log2(16 * n_lags))))
+
+
+def grid_bytes(n_lags: int, n_outputs: int, n_inputs: int = 1, n_fft: int | None = None) -> int:
+    """Bytes of the largest array :func:`wiener_predictor` forms: the spectra of the outputs'
+    responses, complex (n_outputs, n_inputs, n_fft)."""
+    return 16 * int(n_outputs) * int(n_inputs) * int(n_fft or default_n_fft(n_lags))
+
+
 def wiener_predictor(h_s: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G: float = 0.0,
                      n_fft: int | None = None, floor: float = 1e-10, tail: float = 1e-10) -> WienerPredictor:
     """Causal Wiener predictor of Y(n) from s(n-1), s(n-2), ... by cepstral spectral factorisation.
@@ -111,7 +123,7 @@ def wiener_predictor(h_s: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G: flo
         raise ValueError(f"h_Y has shape {h_Y.shape}, expected (k, {n_w}, {K1}) to match h_s")
     if G < 0 or W <= 0:
         raise ValueError(f"sensor-noise variance G={G} must be >= 0 and W={W} > 0")
-    n_fft = n_fft or max(2**14, 1 << int(np.ceil(np.log2(16 * K1))))
+    n_fft = n_fft or default_n_fft(K1)
     Hs = sfft.fft(h_s, n_fft, axis=-1)  # (n_w, n_fft)
     Phi = W * np.sum(np.abs(Hs) ** 2, axis=0)
     var_s = float(Phi.mean())  # Parseval: W sum h_s^2

@@ -294,6 +294,13 @@ def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cac
     resp = noise_response(cfg, cache_root)
     if resp is None:
         return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
+    n_w, n_lags = np.atleast_2d(resp.s).shape
+    need = oracle_mod.grid_bytes(n_lags, pr.pod.modes.shape[1], n_w) / 2**30
+    limit = cfg.limits.memory_limit_gib()
+    if need > limit:  # a slowly decaying response (a flow near its global instability) makes the grid large
+        raise ValueError(f"the Wiener oracle's frequency grid needs {need:.3g} GiB ({n_lags} lags of the noise "
+                         f"response), more than limits.memory_gib={limit:.3g}; raise limits.memory_gib to compute it")
+    log.info("Wiener oracle: %d lags of the noise response, frequency grid %.3g GiB", n_lags, need)
     h_Y = np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)  # (k, n_w, K+1)
     G = cfg.solver.sensor_noise * resp.sensor_variance
     wp = oracle_mod.wiener_predictor(resp.s, h_Y, W=resp.W, G=G)

@@ -203,3 +203,24 @@ def test_sensors_wiener_predictor_is_the_kalman_predictor_from_two_sensors():
     Ye = wp.estimate(z)
     assert Ye.shape == (4, 50)
     np.testing.assert_allclose(Ye[:, 5], sum(wp.taps[:, :, j] @ z[:, 5 - j] for j in range(1, 6)), atol=1e-12)
+
+
+def test_the_oracle_grid_is_costed_before_it_is_formed_and_refused_past_the_limit(compose_cfg, tmp_path) -> None:
+    """The oracle's largest array is announced and, past limits.memory_gib, refused in one line naming the
+    key: the run reports oracle_error and still ends ok."""
+    from omegaconf import OmegaConf
+
+    from dynobs.config import make_plan
+    from dynobs.oracle import default_n_fft, grid_bytes
+
+    assert default_n_fft(10) == 2**14 and default_n_fft(5000) == 2**17
+    assert grid_bytes(5000, 90, 4) == 16 * 90 * 4 * 2**17
+    cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", "solver.n_points=100", "progress=false",
+                                           f"data.cache_dir={tmp_path}", "limits.memory_gib=0.01"]))
+    plan = make_plan(cfg)
+    learn, test = P.get_datasets(cfg, plan, tmp_path)
+    pr = P.get_pod(cfg, plan, learn, test, tmp_path)
+    need = grid_bytes(P.noise_response(cfg, tmp_path).s.shape[1], cfg.pod.k, cfg.solver.n_sub) / 2**30
+    assert need > 0.01  # the grid of this flow does not fit the limit set here
+    with pytest.raises(ValueError, match=r"frequency grid needs .* GiB .*limits.memory_gib=0.01"):
+        P.oracle_metrics(cfg, plan, test, pr, tmp_path)
