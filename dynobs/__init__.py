@@ -1,22 +1,19 @@
 """dynobs: dynamic observers of noise amplifiers (Guzmán Iñigo, Sipp & Schmid, JFM 2014).
 
 ``dynobs.load_observer(path)`` and ``dynobs.load_controller(path)`` read the ``observer.nc`` /
-``controller.nc`` of a run (:mod:`dynobs.export`); they are imported on first use, so
-``import dynobs`` loads nothing else.
+``controller.nc`` of a run (:mod:`dynobs.export`); they and ``__version__`` are imported on
+first use, so ``import dynobs`` loads nothing else (the command line starts without delay,
+and a Ctrl-C at its start meets dynobs's own handler, not an import in progress).
 """
 
 from __future__ import annotations
 
-from typing import Any
+_LAZY = {"load_observer": "dynobs.export", "load_controller": "dynobs.export", "__version__": "dynobs.version"}
 
-from .version import __version__
-
-_LAZY = {"load_observer": "dynobs.export", "load_controller": "dynobs.export"}
-
-__all__ = ["__version__", *sorted(_LAZY)]
+__all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name in _LAZY:
         import importlib
 

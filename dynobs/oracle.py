@@ -75,10 +75,24 @@ def default_n_fft(n_lags: int) -> int:
     return max(2**14, 1 << int(np.ceil(np.log2(16 * n_lags))))
 
 
+#: bytes of frequency grid :func:`wiener_predictor` works on at once (its outputs are taken in
+#: blocks of rows; each row's transforms are the same whatever the block, so is the result)
+BLOCK_BYTES = 2**28
+
+
+def _rows_per_block(n_outputs: int, n_inputs: int, n_fft: int) -> int:
+    """Outputs per block: the block's spectra (outputs x inputs) and its three (outputs, n_fft)
+    complex temporaries within :data:`BLOCK_BYTES`."""
+    return int(min(n_outputs, max(1, BLOCK_BYTES // (16 * (int(n_inputs) + 3) * int(n_fft)))))
+
+
 def grid_bytes(n_lags: int, n_outputs: int, n_inputs: int = 1, n_fft: int | None = None) -> int:
-    """Bytes of the largest array :func:`wiener_predictor` forms: the spectra of the outputs'
-    responses, complex (n_outputs, n_inputs, n_fft)."""
-    return 16 * int(n_outputs) * int(n_inputs) * int(n_fft or default_n_fft(n_lags))
+    """Bytes :func:`wiener_predictor` holds at its peak: the causal half of the predictor, real
+    (n_outputs, n_fft/2), one block of complex spectra (see :data:`BLOCK_BYTES`) and the
+    sensor's spectra and factor (n_inputs + 6 complex rows of n_fft)."""
+    n_fft = int(n_fft or default_n_fft(n_lags))
+    rows = _rows_per_block(n_outputs, n_inputs, n_fft)
+    return 8 * int(n_outputs) * (n_fft // 2) + 16 * (rows * (int(n_inputs) + 3) + int(n_inputs) + 6) * n_fft
 
 
 def wiener_predictor(h_s: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G: float = 0.0,
@@ -135,19 +149,27 @@ def wiener_predictor(h_s: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G: flo
     c_plus[1:half] = c[1:half]
     M = np.exp(sfft.fft(c_plus))  # monic minimum-phase factor, Phi = sigma^2 |M|^2
     sigma2 = float(np.exp(c[0]))
-    # coefficients of Y on the past innovations eps(n-j) = (M^-1 s)(n-j), j >= 1
-    Phi_Ys = W * np.einsum("kwf,wf->kf", sfft.fft(h_Y, n_fft, axis=-1), np.conj(Hs))
-    g = sfft.ifft(Phi_Ys / np.conj(M)[None, :], axis=-1).real / sigma2
-    g[:, 0] = 0.0
-    g[:, half:] = 0.0  # strictly causal part
-    f = sfft.ifft(sfft.fft(g, axis=-1) / M[None, :], axis=-1).real  # then back to s: F = G_+ / M
-    peak = np.abs(f[:, :half]).max()
+    k = h_Y.shape[0]
+    f = np.empty((k, half))  # the predictor's causal half
+    anticausal = 0.0
+    rows = _rows_per_block(k, n_w, n_fft)
+    for i in range(0, k, rows):  # blocks of outputs: the grid stays within BLOCK_BYTES
+        # coefficients of Y on the past innovations eps(n-j) = (M^-1 s)(n-j), j >= 1
+        Phi_Ys = W * np.einsum("kwf,wf->kf", sfft.fft(h_Y[i : i + rows], n_fft, axis=-1), np.conj(Hs))
+        g = sfft.ifft(Phi_Ys / np.conj(M)[None, :], axis=-1).real / sigma2
+        del Phi_Ys
+        g[:, 0] = 0.0
+        g[:, half:] = 0.0  # strictly causal part
+        fb = sfft.ifft(sfft.fft(g, axis=-1) / M[None, :], axis=-1).real  # then back to s: F = G_+ / M
+        f[i : i + rows] = fb[:, :half]
+        anticausal = max(anticausal, float(np.abs(fb[:, half:]).max()))
+    peak = np.abs(f).max()
     if peak > 0 and np.abs(f[:, half - half // 8 : half]).max() > 1e-6 * peak:
         raise ValueError(f"the Wiener predictor has not decayed within {half} taps; raise n_fft")
-    if peak > 0 and np.abs(f[:, half:]).max() > 1e-6 * peak:
+    if peak > 0 and anticausal > 1e-6 * peak:
         raise ValueError("the Wiener predictor has an anticausal part: the spectrum of s is not "
                          f"resolved on {n_fft} frequencies; raise n_fft")
-    big = np.flatnonzero(np.abs(f[:, :half]).max(axis=0) > tail * peak) if peak > 0 else np.array([0])
+    big = np.flatnonzero(np.abs(f).max(axis=0) > tail * peak) if peak > 0 else np.array([0])
     taps = f[:, : int(big[-1]) + 1].copy()
     taps[:, 0] = 0.0
     return WienerPredictor(taps, sigma2, float(Phi.mean()))

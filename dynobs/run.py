@@ -17,14 +17,24 @@ killed by SIGKILL keeps ``running`` and reads as ``incomplete`` in the tables.
 
 from __future__ import annotations
 
-import json
+import signal
+import sys
+
+
+def _interrupted_at_start(signum, frame) -> None:  # noqa: ARG001
+    print("interrupted (Ctrl-C) before the run started; nothing was computed", file=sys.stderr)
+    raise SystemExit(130)
+
+
+if __name__ == "__main__":  # Ctrl-C while the modules below load: one line (main() restores Python's handler)
+    signal.signal(signal.SIGINT, _interrupted_at_start)
+
+import json  # noqa: E402
 import logging
 import os
 import secrets
 import shutil
-import signal
 import socket
-import sys
 import threading
 import time
 import traceback
@@ -115,6 +125,8 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
 
     cfg, tree, plan = prepare(dcfg)
     task = get_task(cfg.task)
+    if task.PLANNED:
+        _announce_new_cache(Path(cfg.data.cache_dir))
     run_dir = Path(run_dir)
     previous = signal.getsignal(signal.SIGTERM)
 
@@ -176,6 +188,18 @@ def execute(dcfg: Any, run_dir: Path, overrides: list[str], *, table: bool = Tru
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
     return metrics
+
+
+def _announce_new_cache(cache: Path) -> None:
+    """One line when the run is about to fill a cache that is empty (a run started from another directory)."""
+    try:
+        empty = not cache.is_dir() or not any(cache.iterdir())
+    except OSError:
+        return  # an unreadable cache is reported by the stage that opens it
+    if empty:
+        log.info("data cache %s is empty: every dataset and POD basis this run needs is computed into it "
+                 "(to reuse an existing cache: data.cache_dir=PATH, or DYNOBS_CACHE_DIR for every run)",
+                 cache.resolve())
 
 
 def _heartbeat(run_dir: Path, stop: threading.Event) -> None:
@@ -276,6 +300,10 @@ def main() -> None:
     for the config, ``error`` (exit 1) for the rest. Ctrl-C before the run starts is one line.
     """
     try:
+        signal.signal(signal.SIGINT, _interrupted_at_start)  # while the modules load: one line
+    except ValueError:  # not the main thread
+        pass
+    try:
         _main()
     except KeyboardInterrupt:
         print("interrupted (Ctrl-C) before the run started; nothing was computed", file=sys.stderr)
@@ -299,6 +327,8 @@ def _main() -> None:
 
         _register()
         cli_help.install()
+        if signal.getsignal(signal.SIGINT) is _interrupted_at_start:  # the job records a Ctrl-C as killed
+            signal.signal(signal.SIGINT, signal.default_int_handler)
         hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="config")(_job)()
     except (Exception, KeyboardInterrupt) as exc:
         if user_full:

@@ -214,7 +214,6 @@ def test_the_oracle_grid_is_costed_before_it_is_formed_and_refused_past_the_limi
     from dynobs.oracle import default_n_fft, grid_bytes
 
     assert default_n_fft(10) == 2**14 and default_n_fft(5000) == 2**17
-    assert grid_bytes(5000, 90, 4) == 16 * 90 * 4 * 2**17
     cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", "solver.n_points=100", "progress=false",
                                            f"data.cache_dir={tmp_path}", "limits.memory_gib=0.01"]))
     plan = make_plan(cfg)
@@ -224,3 +223,29 @@ def test_the_oracle_grid_is_costed_before_it_is_formed_and_refused_past_the_limi
     assert need > 0.01  # the grid of this flow does not fit the limit set here
     with pytest.raises(ValueError, match=r"frequency grid needs .* GiB .*limits.memory_gib=0.01"):
         P.oracle_metrics(cfg, plan, test, pr, tmp_path)
+
+
+def test_the_predictor_in_blocks_of_outputs_is_the_same_and_its_peak_is_what_grid_bytes_says(monkeypatch) -> None:
+    """Taking the outputs in blocks changes no bit of the predictor, and grid_bytes bounds the memory it
+    allocates (tracemalloc sees NumPy's buffers)."""
+    import tracemalloc
+
+    from dynobs import oracle
+    from dynobs.oracle import grid_bytes
+
+    rng = np.random.default_rng(3)
+    lags = np.arange(600)
+    h_s = np.exp(-((lags - 150) / 40.0) ** 2) * np.cos(0.3 * lags)
+    h_Y = np.stack([np.exp(-((lags - 150 - 5 * i) / 45.0) ** 2) * np.cos(0.3 * lags + 0.1 * i) for i in range(24)])
+    h_Y += 1e-3 * rng.standard_normal(h_Y.shape) * np.exp(-lags / 100.0)
+    whole = wiener_predictor(h_s, h_Y, G=0.01)
+    n_fft = oracle.default_n_fft(lags.size)
+    monkeypatch.setattr(oracle, "BLOCK_BYTES", 16 * 4 * n_fft * 5)  # blocks of 5 rows: 5 blocks of 24
+    assert oracle._rows_per_block(24, 1, n_fft) == 5
+    tracemalloc.start()
+    blocks = wiener_predictor(h_s, h_Y, G=0.01)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    np.testing.assert_array_equal(blocks.taps, whole.taps)
+    assert blocks.innovation_variance == whole.innovation_variance
+    assert peak <= grid_bytes(lags.size, 24, 1) + h_Y.nbytes, (peak, grid_bytes(lags.size, 24, 1))

@@ -99,3 +99,50 @@ def test_a_running_row_reads_incomplete_once_its_process_is_gone_or_its_pid_reus
     got = load_results(tmp_path / "results").set_index("run_id")["status"].to_dict()
     assert got == {"alive": "running", "reused": "incomplete", "dead": "incomplete", "elsewhere": "running",
                    "done": "killed"}
+
+
+def test_the_cache_follows_DYNOBS_CACHE_DIR_whatever_the_working_directory(compose_cfg, monkeypatch, tmp_path):
+    from omegaconf import OmegaConf
+
+    monkeypatch.delenv("DYNOBS_CACHE_DIR", raising=False)
+    assert OmegaConf.to_object(compose_cfg()).data.cache_dir == "outputs/cache"
+    monkeypatch.setenv("DYNOBS_CACHE_DIR", str(tmp_path / "shared"))
+    assert OmegaConf.to_object(compose_cfg()).data.cache_dir == str(tmp_path / "shared")
+    assert OmegaConf.to_object(compose_cfg(["data.cache_dir=elsewhere"])).data.cache_dir == "elsewhere"
+
+
+def test_a_run_about_to_fill_an_empty_cache_names_it(tmp_path, caplog, monkeypatch):
+    from dynobs import run
+
+    monkeypatch.chdir(tmp_path)
+    with caplog.at_level("INFO", logger="dynobs.run"):
+        run._announce_new_cache(tmp_path.joinpath("outputs", "cache").relative_to(tmp_path))
+    assert f"data cache {tmp_path / 'outputs' / 'cache'} is empty" in caplog.text
+    caplog.clear()
+    (tmp_path / "outputs" / "cache" / "datasets").mkdir(parents=True)
+    with caplog.at_level("INFO", logger="dynobs.run"):
+        run._announce_new_cache(tmp_path / "outputs" / "cache")
+    assert "is empty" not in caplog.text
+
+
+def test_ctrl_c_while_the_command_starts_is_one_line(monkeypatch, capsys):
+    import os
+    import signal
+    import time
+
+    from dynobs import run
+
+    def start_up():  # a Ctrl-C that lands while the modules load, before Hydra starts the job
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(5)
+
+    monkeypatch.setattr(run, "_main", start_up)
+    before = signal.getsignal(signal.SIGINT)
+    try:
+        with pytest.raises(SystemExit) as exc:
+            run.main()
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert exc.value.code == 130
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "interrupted (Ctrl-C) before the run started; nothing was computed"]

@@ -22,14 +22,17 @@ class DataConfig:
         Seeds of the generators that draw the noise of each run.
     cache_dir : str
         Where simulated datasets, POD bases and impulse responses are cached;
-        relative paths are taken from the directory dynobs was started in.
+        relative paths are taken from the directory dynobs was started in. The
+        environment variable ``DYNOBS_CACHE_DIR`` sets it for every run (one cache
+        whatever the working directory); a run that is about to fill a new, empty
+        cache says so first, with its absolute path.
     """
 
     learn_duration: float = 45000.0
     test_duration: float = 12000.0
     seed_learn: int = 1
     seed_test: int = 2
-    cache_dir: str = "outputs/cache"
+    cache_dir: str = "${oc.env:DYNOBS_CACHE_DIR,outputs/cache}"
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``data.*`` key of an invalid value."""
