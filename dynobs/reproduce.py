@@ -40,16 +40,50 @@ STEPS = {
 }
 
 
-def run_step(name: str, multirun: bool, overrides: list[str], out: Path, common: list[str]) -> tuple[Path, int]:
-    """Run one step; returns (its directory, exit code)."""
+#: name -> the steps it needs first (their data in the cache); a sweep takes two cores, a run one
+NEEDS = {"stability": (), "observer": (), "fig10_nsnap": ("observer",), "fig10_k": ("observer",),
+         "compare": ("observer",), "control_energy": ("observer",), "control_cp": ("control_energy",)}
+
+
+def start_step(name: str, multirun: bool, overrides: list[str], out: Path, common: list[str]) -> subprocess.Popen:
+    """Start one step, its console output into ``<out>/<name>.log``; returns its process."""
     d = out / name
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     cmd = [sys.executable, "-m", "dynobs.run", *(["-m"] if multirun else []), *overrides, *common, f"{key}={d}"]
-    print(f"== {name}: {' '.join(cmd[2:])}", flush=True)
-    t0 = time.perf_counter()
-    rc = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}).returncode
-    print(f"== {name}: exit {rc} after {time.perf_counter() - t0:.0f} s", flush=True)
-    return d, rc
+    print(f"== {name}: {' '.join(cmd[2:])}  (log: {out / (name + '.log')})", flush=True)
+    log = open(out / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115 - closed with the process
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                            env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
+    log.close()
+    return proc
+
+
+def run_steps(steps: dict[str, tuple[bool, list[str]]], out: Path, common: list[str], *, cores: int = 2
+              ) -> dict[str, tuple[Path, int]]:
+    """Run the steps, as many at once as ``cores`` allows, each once the steps it needs are done (:data:`NEEDS`).
+
+    Steps start in the paper's order as cores free up (a sweep, with its two parallel
+    jobs, takes two); a step whose prerequisite failed still runs (it builds what it
+    needs itself). Returns name -> (directory, exit code).
+    """
+    pending, running, done = list(steps), {}, {}
+    while pending or running:
+        free = cores - sum(min(cores, 2 if steps[n][0] else 1) for n in running)
+        for name in list(pending):
+            need = min(cores, 2 if steps[name][0] else 1)
+            if need > free or any(d in pending or d in running for d in NEEDS.get(name, ()) if d in steps):
+                continue
+            extra = ["progress=false"] if name == "stability" else common
+            running[name] = (start_step(name, *steps[name], out, extra), time.perf_counter())
+            pending.remove(name)
+            free -= need
+        time.sleep(0.2)
+        for name, (proc, t0) in list(running.items()):
+            if proc.poll() is not None:
+                del running[name]
+                done[name] = (out / name, proc.returncode)
+                print(f"== {name}: exit {proc.returncode} after {time.perf_counter() - t0:.0f} s", flush=True)
+    return done
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,12 +97,12 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     common = [f"solver.grid={a.grid}", "progress=false", *a.overrides]
     steps = {k: v for k, v in STEPS.items() if not (a.no_sweeps and v[0])}
-    dirs, failed = {}, []
-    for name, (multirun, ov) in steps.items():
-        extra = [] if name == "stability" else common
-        dirs[name], rc = run_step(name, multirun, ov, out, extra if name != "stability" else ["progress=false"])
-        if rc != 0:
-            failed.append(name)
+    t0 = time.perf_counter()
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    ran = run_steps(steps, out, common, cores=max(1, min(2, cores)))
+    print(f"== all steps: {time.perf_counter() - t0:.0f} s", flush=True)
+    dirs = {name: ran[name][0] for name in steps}
+    failed = [name for name in steps if ran[name][1] != 0]
     numbers: dict = {}
     vg = None
     figures: list[Path] = []

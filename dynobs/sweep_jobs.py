@@ -8,7 +8,8 @@ Aggregation counts the planned jobs that never started; ``python -m dynobs.sweep
 --resume`` runs the missing ones from it.
 
 Each job of a multirun runs ``python -m dynobs.run <its overrides> hydra.run.dir=<job
-dir>`` in a child process (:func:`run_job_process`): a job that dies (the OOM killer, a
+dir>`` in a child process (:func:`run_job_process`; on Linux a fork of the launcher's worker,
+which has imported what a job needs once): a job that dies (the OOM killer, a
 segfault) takes only itself down, never the launcher's worker nor the other jobs; the
 child ends with its parent (Linux ``PR_SET_PDEATHSIG``), so a killed sweep leaves no
 orphan computing.
@@ -132,8 +133,20 @@ def end_with_parent() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+#: modules a job imports; imported once by the launcher's worker, a forked job starts with them
+_JOB_MODULES = ("dynobs.run", "dynobs.tasks", "dynobs.stages", "dynobs.tracking.artefacts", "dynobs.solver.blasius",
+                "dynobs.solver.ginzburg_landau")
+
+
 def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_planned: int) -> int:
-    """Run one job's command in a child process that ends with this one; its exit code (negative: a signal)."""
+    """Run one job's command in a child process that ends with this one; its exit code (negative: a signal).
+
+    On Linux the child is a fork of this worker, which has imported what a job needs once
+    (:data:`_JOB_MODULES`), so a job costs its own work and not an interpreter's start;
+    elsewhere it is a new interpreter running ``cmd``.
+    """
+    if sys.platform.startswith("linux") and cmd[1:3] == ["-m", "dynobs.run"]:
+        return _run_forked(cmd[3:], cwd=cwd, job=f"{num}/{n_planned}")
     env = {**os.environ, CHILD_ENV: f"{num}/{n_planned}"}
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, preexec_fn=_die_with_parent)  # noqa: PLW1509
     try:
@@ -145,6 +158,60 @@ def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_plann
         except subprocess.TimeoutExpired:
             proc.kill()
         raise
+
+
+def _run_forked(args: list[str], *, cwd: str | Path | None, job: str) -> int:
+    """``python -m dynobs.run <args>`` as a fork of this process; its exit code (negative: a signal)."""
+    import importlib
+
+    for name in _JOB_MODULES:
+        importlib.import_module(name)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the job (its coverage is that of dynobs.run)
+        code = 1
+        try:
+            _die_with_parent()
+            os.environ[CHILD_ENV] = job
+            if cwd is not None:
+                os.chdir(cwd)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            from hydra.core.global_hydra import GlobalHydra
+
+            GlobalHydra.instance().clear()  # the worker's Hydra is not the job's
+            sys.argv = ["dynobs.run", *args]
+            from .run import main
+
+            main()
+            code = 0
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        except BaseException:
+            import traceback
+
+            traceback.print_exc()
+        finally:
+            try:
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os._exit(code)
+    try:
+        _, status = os.waitpid(pid, 0)
+    except BaseException:
+        os.kill(pid, signal.SIGTERM)  # the job records itself as killed
+        for _ in range(600):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                break
+            time.sleep(0.1)
+        else:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        raise
+    return os.waitstatus_to_exitcode(status)
 
 
 def child_job() -> tuple[int, int] | None:

@@ -257,3 +257,31 @@ def test_verification_quick_grid():
     # no reflected wave from the fringe above 1e-3 of the incident one
     assert r["reflection_ratio"] < 1e-3
     assert r["max_growth_rate"] < 0
+
+
+@pytest.mark.filterwarnings("ignore:impulse response not decayed")
+def test_one_stepping_gives_every_impulse_response_bitwise_as_separate_steppings(tmp_path):
+    """w and u as two columns of the same solves, w's full state kept: each response is bitwise what a
+    stepping of its input alone gives, and the three are cache entries built by the first request."""
+    import dataclasses
+
+    from dynobs.solver.blasius.responses import entry_paths, impulse_response, impulse_response_state
+    from dynobs.solver.blasius.stepper import CrankNicolson
+
+    cfg = dataclasses.replace(TINY, impulse_time=300.0)
+    system = bl.build_system(cfg)
+    cn = CrankNicolson(system, system.grid.dt_internal)
+    alone = {i: impulse_response(system, input=i, stepper=cn, progress=False) for i in ("w", "u")}
+    state_alone = impulse_response_state(system, stepper=cn, progress=False)
+    w = impulse_response(system, input="w", cache_dir=tmp_path, stepper=cn, progress=False)
+    assert all(p.is_dir() for p in entry_paths(cfg, tmp_path).values())  # u and the state came with w
+    u = impulse_response(system, input="u", cache_dir=tmp_path, stepper=cn, progress=False)
+    state = impulse_response_state(system, cache_dir=tmp_path, stepper=cn, progress=False)
+    for i, got in (("w", w), ("u", u)):
+        np.testing.assert_array_equal(got.snapshots, alone[i].snapshots)
+        np.testing.assert_array_equal(got.signals, alone[i].signals)
+    np.testing.assert_array_equal(state, state_alone)
+    np.testing.assert_array_equal(system.snapshot(np.asarray(state[5])), w.snapshots[5])
+    # a column of a joint solve is a solve on its own, bit for bit
+    b = np.random.default_rng(0).standard_normal((system.n, 3))
+    np.testing.assert_array_equal(cn.lu.solve_columns(b), np.stack([cn.lu.solve(b[:, j]) for j in range(3)], axis=1))

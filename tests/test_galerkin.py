@@ -120,7 +120,7 @@ def test_galerkin_model_converges_to_the_true_kalman_filter_with_k():
 def test_blasius_full_system_uses_the_solvers_maps(tmp_path):
     from dynobs.solver import blasius as bl
     from dynobs.solver.blasius import full as bl_full
-    from dynobs.solver.blasius.loops import impulse_response_state
+    from dynobs.solver.blasius.responses import impulse_response_state
     from dynobs.solver.blasius.run import impulse_response
 
     cfg = bl.Config(grid="tiny", impulse_cache="", impulse_time=200.0)
@@ -143,7 +143,8 @@ def test_blasius_full_system_uses_the_solvers_maps(tmp_path):
     rows = np.flatnonzero(np.isin(system.wn.y, system.snap_grid.coords["y"]))
     np.testing.assert_allclose(u[np.ix_(rows, cols)], snap, atol=1e-12 * np.abs(snap).max())
     # the full-state impulse response, cached, is the solver's impulse response on the window
-    states = impulse_response_state(system, cache_dir=tmp_path, progress=False)
+    with pytest.warns(RuntimeWarning, match="not decayed"):  # built with w's and u's responses, checked
+        states = impulse_response_state(system, cache_dir=tmp_path, progress=False)
     again = impulse_response_state(system, cache_dir=tmp_path, progress=False)
     np.testing.assert_array_equal(states, again)
     with pytest.warns(RuntimeWarning, match="not decayed"):  # 200 time units: short, on purpose

@@ -368,7 +368,7 @@ def test_a_damaged_impulse_response_is_recomputed_identically(impulse_ref, tmp_p
 
     system, cache, snaps, sig = impulse_ref
     shutil.copytree(cache, tmp_path / "c")
-    (entry,) = [p for p in (tmp_path / "c").iterdir() if p.is_dir()]
+    (entry,) = (tmp_path / "c").glob("blasius-impulse-w-*[!l]")  # one of the three the stepping made
     name, damage = _impulse_damages()[fault]
     damage(entry / name)
     ir = impulse_response(system, cache_dir=tmp_path / "c", progress=False)

@@ -186,6 +186,58 @@ def cached_entry(
     return rec
 
 
+def cached_entries(
+    paths: Mapping[str, Path],
+    want: str,
+    build: Callable[[list[str]], Any],
+    *,
+    kind: str,
+    what: Mapping[str, str],
+    key: str = "data.cache_dir",
+    lock: Path | str,
+) -> Record:
+    """The sound entry ``paths[want]``; entries that one computation makes together are built together.
+
+    If ``paths[want]`` must be built, every entry of ``paths`` that is absent or damaged is
+    built with it, by one call ``build(names)`` (the missing names, in the order of
+    ``paths``; it leaves each sealed at its path, usually through :func:`publish`), under
+    one lock ``<lock>.lock`` that every builder of these entries takes. Checks, warnings
+    and errors are those of :func:`cached_entry`.
+    """
+    path = Path(paths[want])
+    rec, problem, _ = _open_sound(path, kind, None)
+    if rec is not None:
+        return rec  # no lock needed to read a sound entry
+    why_not = _writable(path.parent)
+    if why_not is not None:
+        state = f"is not usable ({problem}) and cannot be rebuilt" if problem else "is not in the cache and cannot be made"
+        raise CacheUnusable(f"{what[want]} {path} {state}: {path.parent} is not a writable directory ({why_not}); "
+                            f"set {key} to a writable directory")
+    with _build_lock(Path(lock), what[want]):
+        names = []
+        for name, p in paths.items():
+            p = Path(p)
+            rec, problem, damaged = _open_sound(p, kind, None)  # another process may have built it meanwhile
+            if rec is not None:
+                continue
+            if damaged and p.exists():
+                log.warning("%s %s is damaged or incomplete (%s); rebuilding it", what[name], p, problem)
+                discard(p)
+            names.append(name)
+        if want in names:
+            try:
+                build(names)
+            except OSError as exc:  # a full disk, a quota, permissions inside the cache
+                for name in names:
+                    _remove(Path(paths[name]).with_name(Path(paths[name]).name + ".partial"))
+                raise CacheUnusable(f"building {what[want]} {path} failed: {exc}; free space there or set {key} "
+                                    "to another directory") from exc
+        rec = check_entry(path, kind)
+        if rec is None:
+            raise RuntimeError(f"building {what[want]} left nothing at {path}")
+    return rec
+
+
 def cached_dataset(
     cache_dir: Path | str,
     key: Mapping[str, Any],

@@ -141,7 +141,7 @@ def run_observer_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
 def galerkin_inputs(d: CompareData) -> tuple[gal.FullSystem, np.ndarray, np.ndarray]:
     """The full system, its impulse response (n, K) (lags 1..K) and their Gram matrix X^T H X, cached."""
     if "galerkin" not in d.cache:
-        full, X, _ = get_source(d.cfg.solver.name).full_system(d.cfg.solver, cache_dir=d.cache_root / "galerkin",
+        full, X, _ = get_source(d.cfg.solver.name).full_system(d.cfg.solver, cache_dir=d.cache_root / "datasets",
                                                                progress=d.cfg.progress)
         X = X[:, 1:]  # h(0) = 0
         d.cache["galerkin"] = (full, X, X.T @ full.energy_apply(X))

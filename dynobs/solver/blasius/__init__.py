@@ -11,10 +11,12 @@ Layout
 ``operators``  what to solve: M, L, F_w, B_u, sensor rows C, snapshot map
                (:func:`build_system` -> :class:`BlasiusSystem`)
 ``stepper``    how to step: Crank--Nicolson with one block-tridiagonal factorisation
+``responses``  the impulse responses, all in one stepping: :func:`impulse_response` (w, u:
+               window and sensors) and :func:`impulse_response_state` (w's full state, for
+               the Galerkin model of §3.1); cached, resumable
 ``run``        :func:`simulate` (solver interface, with an optional actuator signal),
-               :func:`impulse_response` (cached, resumable), :func:`noise_response`
-``loops``      :func:`simulate_closed_loop` and :func:`actuator_response` (§6),
-               :func:`impulse_response_state` (the full state, for the Galerkin model of §3.1)
+               :func:`noise_response`
+``loops``      :func:`simulate_closed_loop` and :func:`actuator_response` (§6)
 
 Grid presets (measured on the 2-core Xeon of this project; see benchmarks/bench_solver.py)
 -----------------------------------------------------------------------------------------
@@ -35,9 +37,10 @@ References
 from .config import (GRID_PRESETS, Config, input_sensor_x, resolve_grid, sensor_words, signal_names,
                      snapshot_x_range, validate)
 from .operators import BlasiusSystem, build_system
-from .loops import actuator_response, impulse_response_state, simulate_closed_loop
+from .loops import actuator_response, simulate_closed_loop
 from .full import full_system
-from .run import ImpulseResponse, draw_noise, impulse_response, noise_response, simulate
+from .responses import ImpulseResponse, impulse_response, impulse_response_state
+from .run import draw_noise, noise_response, simulate
 from .stepper import BlockTridiagLU, CrankNicolson
 
 #: what the boundary layer provides (:mod:`dynobs.sources.base`); its exact sampled system is too large to form

@@ -5,7 +5,8 @@ u = psi_y, v = -psi_x; the energy int (u^2 + v^2) dx dy over the whole computati
 domain (fringe included, so that it is a norm of the state) with the solver's own
 velocity map and quadrature (trapezoid in x, Clenshaw–Curtis in y); A = M^-1 L and
 f = M^-1 F_w from M dpsi/dt = L psi + F_w w; the impulse response of w by the solver's
-Crank–Nicolson stepper (:func:`dynobs.solver.blasius.loops.impulse_response_state`, cached).
+Crank–Nicolson stepper (:func:`dynobs.solver.blasius.responses.impulse_response_state`, cached with
+the other impulse responses and made in the same stepping).
 
 References
 ----------
@@ -21,7 +22,7 @@ import numpy as np
 from ...sources.base import FullSystem
 from ..spectral import trapezoid_weights
 from .config import Config
-from .loops import impulse_response_state
+from .responses import impulse_cache_dir, impulse_response_state
 from .operators import BlasiusSystem, build_system
 from .stepper import BlockTridiagLU
 
@@ -50,12 +51,16 @@ def full_system(cfg: Config, *, cache_dir: Path, progress: bool = True,
                 length: float | None = None) -> tuple[FullSystem, np.ndarray, dict]:
     """The full system and its impulse response of w over the whole domain, (n, K+1).
 
+    ``cache_dir`` is the datasets directory (as for :func:`~.run.noise_response`): the
+    response is cached with the solver's other impulse responses (``solver.impulse_cache``).
+
     ``length`` (time units) defaults to the preset's ``impulse_time``; the extras hold the
     :class:`BlasiusSystem` (``"system"``). The sensor-noise variance is
     G = ``solver.sensor_noise`` var(s), var(s) = W sum_k (C_s psi(k dt))^2.
     """
     system = build_system(cfg)
-    states = impulse_response_state(system, cache_dir=cache_dir, impulse_time=length, progress=progress)
+    where = impulse_cache_dir(cfg, Path(cache_dir) / "dataset")  # beside the responses of w and u
+    states = impulse_response_state(system, cache_dir=where, impulse_time=length, progress=progress)
     G = 0.0
     if cfg.sensor_noise > 0:
         G = cfg.sensor_noise * cfg.W * float(np.sum((np.asarray(states) @ system.C[0]) ** 2))

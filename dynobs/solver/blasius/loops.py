@@ -1,5 +1,5 @@
 """Runs of the LNS beyond the open-loop datasets: the closed loop and the actuator's response
-(§6 of [1]), and the impulse response of the full state (the Galerkin model of §3.1).
+(§6 of [1]; the impulse responses themselves are in :mod:`.responses`).
 
 Direct time stepping with the Crank--Nicolson stepper of :mod:`.stepper`; the noise is drawn
 as by :func:`dynobs.solver.blasius.run.simulate` (same w and g for the same seed), and the
@@ -12,22 +12,22 @@ References
 
 from __future__ import annotations
 
-import json
 import logging
-import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dynobs.data import DatasetWriter, cached_entry, config_hash, publish, write_json_atomic
+from dynobs.data import DatasetWriter
 from dynobs.progress import progress as progress_bar
 from dynobs.sources.base import InputResponse
 
 from .config import Config, validate
 from .operators import BlasiusSystem, build_system
-from .run import _dataset_meta, _impulse_cache_dir, _sha, draw_noise, impulse_response, system_key
+from .responses import impulse_cache_dir as _impulse_cache_dir
+from .responses import impulse_response
+from .run import _dataset_meta, _sha, draw_noise
 from .stepper import CrankNicolson
 
 log = logging.getLogger(__name__)
@@ -140,90 +140,3 @@ def actuator_response(cfg: Config, *, cache_dir: Path | str | None = None, progr
     names = system.sensor_names
     return InputResponse(ir.snapshots, {"s": ir.signals[names.index("s")], "cp": ir.signals[names.index("cp")]},
                          cfg.dt)
-
-
-# ---------------------------------------------------------------------------
-# impulse response of the full state (the Galerkin model of section 3.1 of [1])
-# ---------------------------------------------------------------------------
-
-def impulse_response_state(system: BlasiusSystem, *, cache_dir: Path | None = None,
-                           impulse_time: float | None = None, progress: bool = True,
-                           stepper: CrankNicolson | None = None) -> NDArray:
-    """The whole state psi(k dt), k = 0..K, after a unit w held on [0, dt).
-
-    Unlike :func:`impulse_response` (snapshot window and sensors only) this keeps the
-    streamfunction on the full computational domain, which the POD of the
-    controllability Gramian and the Galerkin projection of section 3.1 of [1] need.
-
-    Parameters
-    ----------
-    system : BlasiusSystem
-    cache_dir : Path, optional
-        If given, the response is stored in (and reused from) a subdirectory named by
-        :func:`system_key` and the length; the computation resumes after a kill.
-    impulse_time : float, optional
-        Length K dt of the response; default the grid preset's ``impulse_time``.
-    progress : bool
-    stepper : CrankNicolson, optional
-
-    Returns
-    -------
-    (K+1, n) ndarray
-        Row k is psi(k dt) (row 0 is zero); a read-only memmap when cached.
-    """
-    cfg, gp = system.cfg, system.grid
-    length = gp.impulse_time if impulse_time is None else float(impulse_time)
-    K = int(round(length / cfg.dt))
-    if K < 1:
-        raise ValueError(f"impulse_time={length:g} must be at least one sampling interval solver.dt={cfg.dt:g}")
-    cn = stepper
-    if cache_dir is None:
-        states = np.zeros((K + 1, system.n))
-        _march_state(system, cn, states, 0, progress, None)
-        return states
-    key = {**system_key(cfg), "impulse_time": length, "what": "full state"}
-    name = f"blasius-impulse-state-{config_hash(key)}"
-    final = Path(cache_dir) / name
-
-    def build(path: Path) -> None:
-        part = path.with_name(f"{name}.partial")
-        part.mkdir(parents=True, exist_ok=True)
-        f, ck = part / "states.npy", part / "checkpoint.json"
-        if ck.exists() and f.exists():
-            states = np.load(f, mmap_mode="r+")
-            k0 = int(json.loads(ck.read_text(encoding="utf-8"))["k"])
-            log.info("resuming the full-state impulse response at lag %d/%d", k0, K)
-        else:
-            states = np.lib.format.open_memmap(f, mode="w+", dtype=np.float64, shape=(K + 1, system.n))
-            k0 = 0
-        _march_state(system, cn, states, k0, progress, ck)
-        states.flush()
-        del states
-        ck.unlink(missing_ok=True)
-        write_json_atomic(part / "done.json", key)
-        publish(part, path, "impulse")
-
-    rec = cached_entry(final, build, kind="impulse", what="full-state impulse response", key="solver.impulse_cache")
-    if not rec.finite:
-        raise ValueError(f"impulse response {final} holds NaN or Inf: the discrete system is unstable; "
-                         "check solver.dt_internal, solver.dx and solver.hyperviscosity")
-    return np.load(final / "states.npy", mmap_mode="r")
-
-
-def _march_state(system: BlasiusSystem, cn: CrankNicolson | None, states: NDArray, k0: int,
-                 progress: bool, checkpoint: Path | None) -> None:
-    """Fill ``states[k0+1:]`` by Crank--Nicolson from ``states[k0]`` (F_w held on the first interval)."""
-    gp = system.grid
-    cn = cn or CrankNicolson(system, gp.dt_internal)
-    K = states.shape[0] - 1
-    psi = np.array(states[k0], dtype=float)
-    last = time.monotonic()
-    with progress_bar(K, "impulse response (full state)", unit="sample", enabled=progress, initial=k0) as bar:
-        for k in range(k0 + 1, K + 1):
-            psi = cn.advance(psi, gp.substeps, system.F_w if k == 1 else None)
-            states[k] = psi
-            bar.update(1)
-            if checkpoint is not None and time.monotonic() - last > system.cfg.checkpoint_seconds:
-                states.flush()
-                write_json_atomic(checkpoint, {"k": k})
-                last = time.monotonic()

@@ -38,63 +38,26 @@ from __future__ import annotations
 import hashlib
 import logging
 import time
-import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import scipy.fft as sfft
 from numpy.typing import NDArray
 
-from dynobs.data import DatasetWriter, cached_entry, config_hash, publish, save_npz_atomic, write_json_atomic
+from dynobs.data import DatasetWriter, config_hash, save_npz_atomic
 from dynobs.progress import progress as progress_bar
 from dynobs.sources.base import NoiseResponse
 
-from .config import Config, config_dict, resolve_grid, validate
+from .config import Config, config_dict, validate
 from .operators import BlasiusSystem, build_system
+from .responses import ImpulseResponse, _load_checkpoint, impulse_response, system_key
+from .responses import impulse_cache_dir as _impulse_cache_dir
 from .stepper import CrankNicolson
 
 log = logging.getLogger(__name__)
 
-#: Fields of :class:`Config` that do not change the discrete system's impulse response.
-_NON_SYSTEM_KEYS = ("W", "sensor_noise", "sensor_noise_seed", "method", "t_spinup", "checkpoint_seconds", "impulse_cache", "name")
-IMPULSE_FORMAT = 1
-TAIL_WARN = 1e-4  # relative truncation of the impulse response tolerated silently
 _CHUNK_BYTES = 2.0e8  # working-set bytes of one FFT-convolution chunk
-
-
-@dataclass(frozen=True)
-class ImpulseResponse:
-    """Sampled response to a unit input held on [0, dt).
-
-    Attributes
-    ----------
-    snapshots : (K+1, n_space) ndarray
-        h(k) on the snapshot window, k = 0..K (h(0) = 0).
-    signals : (n_sensors, K+1) ndarray
-        Sensor responses, rows in ``system.sensor_names`` order.
-    tail_ratio : float
-        max |h| over the last 5 % of lags / max |h| (snapshot entries).
-    content_id : str or None
-        Content id of the cache entry it was read from (None if not cached).
-    """
-
-    snapshots: NDArray
-    signals: NDArray
-    tail_ratio: float
-    content_id: str | None = None
-
-
-def system_key(cfg: Config) -> dict:
-    """The part of ``cfg`` that determines the discrete system (cache key)."""
-    d = config_dict(cfg)
-    for k in _NON_SYSTEM_KEYS:
-        d.pop(k, None)
-    g = resolve_grid(cfg)
-    d.update(dx=g.dx, ny=g.ny, dt_internal=g.dt_internal, hyperviscosity=g.hyperviscosity,
-             impulse_time=g.impulse_time, format=IMPULSE_FORMAT)
-    return d
 
 
 def draw_noise(cfg: Config, n_time: int, rng: np.random.Generator,
@@ -130,127 +93,6 @@ def noise_response(cfg: Config, *, data_dir: Path | str, progress: bool = False)
 
 
 # ---------------------------------------------------------------------------
-# impulse response
-# ---------------------------------------------------------------------------
-
-def impulse_response(system: BlasiusSystem, *, input: str = "w", cache_dir: Path | None = None,
-                     progress: bool = True, stepper: CrankNicolson | None = None) -> ImpulseResponse:
-    """Response of snapshots and sensors to a unit ``input`` (``"w"`` or ``"u"``) held on [0, dt).
-
-    Parameters
-    ----------
-    system : BlasiusSystem
-    input : str
-        ``"w"``: the noise source F_w; ``"u"``: the actuator B_u.
-    cache_dir : Path, optional
-        If given, the result is a cache entry (:func:`dynobs.data.cached_entry`) in a
-        subdirectory named by the hash of :func:`system_key`: computed once (checkpointed
-        in ``<name>.partial`` and resumed after an interruption), sealed with its content
-        id, checked every time it is read, and recomputed with a warning if damaged.
-    progress : bool
-    stepper : CrankNicolson, optional
-        A factored stepper for ``system`` (built if absent).
-
-    Returns
-    -------
-    ImpulseResponse
-    """
-    if input not in ("w", "u"):
-        raise ValueError(f"input={input!r} must be 'w' or 'u'")
-    cfg, gp = system.cfg, system.grid
-    K = int(round(gp.impulse_time / cfg.dt))
-    if cache_dir is None:
-        return _compute_impulse(system, input, K, None, progress, stepper)
-    name = f"blasius-impulse-{input}-{config_hash(system_key(cfg))}"
-    final = Path(cache_dir) / name
-
-    def build(path: Path) -> None:
-        part = path.with_name(f"{name}.partial")
-        part.mkdir(parents=True, exist_ok=True)
-        _compute_impulse(system, input, K, part, progress, stepper)
-        write_json_atomic(part / "done.json", system_key(cfg))
-        publish(part, path, "impulse")
-        (path / "checkpoint.npz").unlink(missing_ok=True)  # kept until now: a kill while sealing resumes at K
-
-    rec = cached_entry(final, build, kind="impulse", what=f"impulse response ({input})", key="solver.impulse_cache")
-    if not rec.finite:
-        raise ValueError(f"impulse response {final} holds NaN or Inf: the discrete system is unstable; "
-                         "check solver.dt_internal, solver.dx and solver.hyperviscosity")
-    snaps = np.load(final / "snapshots.npy", mmap_mode="r")
-    sig = np.load(final / "signals.npy")
-    return ImpulseResponse(np.asarray(snaps), sig, float(_tail_ratio(snaps)), rec.content_id)
-
-
-def _load_checkpoint(ck: Path) -> dict | None:
-    """The arrays of a checkpoint, or None (with a warning) if it does not read back."""
-    try:
-        with np.load(ck) as c:
-            return {k: c[k] for k in c.files}
-    except (ValueError, OSError, EOFError) as exc:
-        log.warning("checkpoint %s is unreadable (%s); starting that computation over", ck, exc)
-        return None
-
-
-def _tail_ratio(snaps: NDArray, _meta: object = None) -> float:
-    K = snaps.shape[0] - 1
-    k0 = max(1, int(0.95 * K))
-    peak = max(float(np.abs(snaps[i]).max()) for i in range(0, K + 1, max(1, K // 200)))
-    tail = max(float(np.abs(snaps[i]).max()) for i in range(k0, K + 1))
-    return tail / peak if peak > 0 else 0.0
-
-
-def _compute_impulse(system: BlasiusSystem, input: str, K: int, part: Path | None,
-                     progress: bool, stepper: CrankNicolson | None) -> ImpulseResponse:
-    cfg, gp = system.cfg, system.grid
-    ns = system.snap_grid.n_space
-    f = system.F_w if input == "w" else system.B_u
-    if part is None:
-        snaps = np.zeros((K + 1, ns))
-        sig = np.zeros((len(system.sensor_names), K + 1))
-        k0, psi = 0, np.zeros(system.n)
-    else:
-        fs, fg, ck = part / "snapshots.npy", part / "signals.npy", part / "checkpoint.npz"
-        shapes = ((K + 1, ns), (len(system.sensor_names), K + 1))
-        state = _load_checkpoint(ck) if ck.exists() else None
-        try:
-            if state is None:
-                raise FileNotFoundError("no checkpoint")
-            snaps = np.load(fs, mmap_mode="r+")
-            sig = np.load(fg, mmap_mode="r+")
-            if (snaps.shape, sig.shape) != shapes or state["psi"].shape != (system.n,):
-                raise ValueError(f"arrays of shape {snaps.shape}, {sig.shape}, expected {shapes}")
-            k0, psi = int(state["k"]), state["psi"].copy()
-            log.info("resuming impulse response at lag %d/%d", k0, K)
-        except (ValueError, OSError, EOFError, KeyError) as exc:
-            if state is not None:
-                log.warning("partial impulse response %s cannot be resumed (%s); starting it over", part, exc)
-            snaps = np.lib.format.open_memmap(fs, mode="w+", dtype=np.float64, shape=shapes[0])
-            sig = np.lib.format.open_memmap(fg, mode="w+", dtype=np.float64, shape=shapes[1])
-            k0, psi = 0, np.zeros(system.n)
-    cn = stepper or CrankNicolson(system, gp.dt_internal)
-    last = time.monotonic()
-    with progress_bar(K, f"impulse response ({input})", unit="sample", enabled=progress,
-                      initial=k0) as bar:
-        for k in range(k0 + 1, K + 1):
-            psi = cn.advance(psi, gp.substeps, f if k == 1 else None)
-            snaps[k] = system.snapshot(psi)
-            sig[:, k] = system.sensors(psi)
-            bar.update(1)
-            if part is not None and (time.monotonic() - last > cfg.checkpoint_seconds or k == K):
-                snaps.flush(); sig.flush()
-                save_npz_atomic(part / "checkpoint.npz", k=np.array(k), psi=psi)
-                last = time.monotonic()
-    if part is not None:
-        snaps.flush(); sig.flush()
-    tail = _tail_ratio(snaps)
-    if tail > TAIL_WARN:
-        warnings.warn(f"impulse response not decayed: tail/peak = {tail:.2e} > {TAIL_WARN:g}; "
-                      f"raise solver.impulse_time (now {gp.impulse_time})", RuntimeWarning,
-                      stacklevel=3)
-    return ImpulseResponse(np.asarray(snaps), np.asarray(sig), tail)
-
-
-# ---------------------------------------------------------------------------
 # open-loop simulation (the solver interface)
 # ---------------------------------------------------------------------------
 
@@ -264,12 +106,6 @@ def _dataset_meta(cfg: Config, system: BlasiusSystem, extra: Mapping | None = No
     return meta
 
 
-def _impulse_cache_dir(cfg: Config, path: Path) -> Path | None:
-    if cfg.impulse_cache == "":
-        return None
-    if cfg.impulse_cache == "auto":
-        return Path(path).parent / "blasius-impulse"
-    return Path(cfg.impulse_cache)
 
 
 def simulate(cfg: Config, *, n_time: int, rng: np.random.Generator, path: Path | str,

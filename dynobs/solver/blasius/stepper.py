@@ -162,6 +162,33 @@ class BlockTridiagLU:
         out = x.reshape(self.n_pad, k)[: self.n]
         return out[:, 0].copy() if one else out
 
+    def solve_columns(self, b: NDArray) -> NDArray:
+        """Solve A x = b for a few right-hand sides b (n, k), each as :meth:`solve` does it alone.
+
+        The columns go through each block in turn, so the block read for the first is still
+        in cache for the others (the factor is read from memory about once, not k times),
+        and every column's arithmetic is that of a one-column :meth:`solve`: the result is
+        bitwise the same as solving them one by one.
+        """
+        k = b.shape[1]
+        dtype = np.result_type(self.Dinv.dtype, b.dtype)
+        ys = []
+        for j in range(k):
+            y = np.zeros((self.P, self.B, 1), dtype=dtype)
+            y.reshape(self.n_pad, 1)[: self.n] = b[:, j : j + 1]
+            ys.append(y)
+        Lo, Dinv, Up = self.Lo, self.Dinv, self.Up
+        for p in range(1, self.P):
+            for y in ys:
+                y[p] -= Lo[p] @ y[p - 1]
+        xs = [np.empty_like(y) for y in ys]
+        for x, y in zip(xs, ys):
+            x[-1] = Dinv[-1] @ y[-1]
+        for p in range(self.P - 2, -1, -1):
+            for x, y in zip(xs, ys):
+                x[p] = Dinv[p] @ (y[p] - Up[p] @ x[p + 1])
+        return np.stack([x.reshape(self.n_pad)[: self.n] for x in xs], axis=1)
+
 
 class CrankNicolson:
     """Crank--Nicolson stepper of (*) with one factorization (see module docstring).
@@ -179,11 +206,24 @@ class CrankNicolson:
         self.lu = BlockTridiagLU(system.blocks_M - 0.5 * self.dt * system.blocks_L)
 
     def step(self, psi: NDArray, f: NDArray | None = None) -> NDArray:
-        """One step from ``psi`` ((n,) or (n, k)) with midpoint forcing ``f`` (same shape)."""
-        rhs = 2.0 * self.system.apply_M(psi)
-        if f is not None:
-            rhs += self.dt * f
-        return self.lu.solve(rhs) - psi
+        """One step from ``psi`` ((n,) or (n, k)) with midpoint forcing ``f`` (same shape).
+
+        The k columns of a 2-D ``psi`` (a few inputs stepped together) are stepped as
+        separate vectors would be, bitwise, sharing each read of the factor
+        (:meth:`BlockTridiagLU.solve_columns`).
+        """
+        if psi.ndim == 1:
+            rhs = 2.0 * self.system.apply_M(psi)
+            if f is not None:
+                rhs += self.dt * f
+            return self.lu.solve(rhs) - psi
+        rhs = np.empty_like(psi)
+        for j in range(psi.shape[1]):
+            r = 2.0 * self.system.apply_M(np.ascontiguousarray(psi[:, j]))
+            if f is not None:
+                r += self.dt * f[:, j]
+            rhs[:, j] = r
+        return self.lu.solve_columns(rhs) - psi
 
     def advance(self, psi: NDArray, n_steps: int, f: NDArray | None = None) -> NDArray:
         """``n_steps`` steps with constant forcing ``f``."""
