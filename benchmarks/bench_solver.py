@@ -56,6 +56,21 @@ def copy_bandwidth(nbytes: int = 400_000_000, repeat: int = 5) -> float:
     return 2 * a.nbytes / best / 1e9
 
 
+def read_bandwidth(nbytes: int = 400_000_000, repeat: int = 5) -> float:
+    """Best of ``repeat`` matrix--vector products (dgemv) over a ``nbytes`` matrix, GB/s read: the
+    floor of a solve, which is a chain of such products over the factor's blocks."""
+    n = int(np.sqrt(nbytes / 8))
+    a = np.ones((n, n))
+    x = np.ones(n)
+    a @ x
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        a @ x
+        best = min(best, time.perf_counter() - t0)
+    return a.nbytes / best / 1e9
+
+
 def peak_rss_gb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
 
@@ -80,6 +95,12 @@ def bench(grid: str, workdir: Path, full_data: bool = True) -> dict:
     for _ in range(20):
         cn.lu.solve(rhs)
     t_solve = (time.perf_counter() - t0) / 20
+    rhs2 = np.random.default_rng(1).standard_normal((system.n, 2))  # w and u stepped together
+    cn.lu.solve_columns(rhs2)
+    t0 = time.perf_counter()
+    for _ in range(20):
+        cn.lu.solve_columns(rhs2)
+    t_solve2 = (time.perf_counter() - t0) / 20
     # direct stepping per 1000 t.u. including the per-sample snapshot/sensor output
     t0 = time.perf_counter()
     for _ in range(20):
@@ -89,7 +110,7 @@ def bench(grid: str, workdir: Path, full_data: bool = True) -> dict:
     dt = system.grid.dt_internal
     direct_per_1000 = 1000 / dt * t_step + 1000 / cfg.dt * t_out
     out = dict(grid=grid, unknowns=system.n, dt=dt, t_build=t_build, t_factor=t_factor,
-               factor_mb=cn.lu.nbytes / 1e6, t_solve_ms=1e3 * t_solve,
+               factor_mb=cn.lu.nbytes / 1e6, t_solve_ms=1e3 * t_solve, t_solve2_ms=1e3 * t_solve2,
                bw_gbs=cn.lu.nbytes / t_solve / 1e9, direct_per_1000=direct_per_1000)
     del cn
     if full_data:
@@ -113,22 +134,29 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="quick preset only")
     ap.add_argument("--workdir", default=None, help="scratch directory (default: a temp dir)")
+    ap.add_argument("--solve-only", action="store_true", help="leave out the learning and testing data")
     args = ap.parse_args(argv)
     if os.environ.get("OMP_NUM_THREADS") != "1" or os.environ.get("OPENBLAS_NUM_THREADS") != "1":
         print("warning: set OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 (threaded BLAS is much slower here)")
     work = Path(args.workdir or tempfile.mkdtemp(prefix="bench_solver_"))
     work.mkdir(parents=True, exist_ok=True)
+    read_bw = read_bandwidth()
     print(f"machine: {cpu_model()}, {os.cpu_count()} cores; copy bandwidth "
-          f"{copy_bandwidth():.1f} GB/s (read+write, numpy copy of 400 MB)")
+          f"{copy_bandwidth():.1f} GB/s (read+write, numpy copy of 400 MB); read bandwidth "
+          f"{read_bw:.1f} GB/s (dgemv over a 400 MB matrix); load average {os.getloadavg()[0]:.2f}")
     grids = ["quick"] if args.quick else ["quick", "paper"]
     rows = []
     try:
         for g in grids:
-            r = bench(g, work)
+            r = bench(g, work, full_data=not args.solve_only)
             rows.append(r)
             print(f"\n[{g}] unknowns {r['unknowns']:,}  dt {r['dt']}  build {r['t_build']:.1f} s  "
                   f"factor {r['t_factor']:.1f} s ({r['factor_mb']:.0f} MB)")
-            print(f"  one solve {r['t_solve_ms']:.1f} ms -> {r['bw_gbs']:.1f} GB/s of factor read")
+            floor = r["factor_mb"] / 1e3 / read_bw * 1e3
+            print(f"  one solve {r['t_solve_ms']:.1f} ms -> {r['bw_gbs']:.1f} GB/s of factor read; floor (factor / "
+                  f"read bandwidth) {floor:.1f} ms, solve / floor {r['t_solve_ms'] / floor:.2f}")
+            print(f"  two right-hand sides (w and u, solve_columns) {r['t_solve2_ms']:.1f} ms = "
+                  f"{r['t_solve2_ms'] / r['t_solve_ms']:.2f} x one solve")
             print(f"  direct stepping: {r['direct_per_1000']:.1f} s per 1000 time units")
             if "t_learn" in r:
                 print(f"  fast path (impulse + FFT, incl. impulse response): "

@@ -3,9 +3,12 @@
     python -m dynobs.reproduce                    # paper grid: stability, §4, both Figure 10 panels, §5, §6
     python -m dynobs.reproduce --grid quick       # the same on the quick grid
     python -m dynobs.reproduce --no-sweeps        # without the Figure 10 sweeps
+    python -m dynobs.reproduce --report-only --out DIR   # the report of DIR again (a sweep resumed)
 
 Each step is an ordinary run of ``python -m dynobs.run`` (its own run directory, metrics,
-recording and results-table row) under ``outputs/paper/<date>_<time>/``; the report
+recording and results-table row, its console output in ``<step>.log``) under
+``outputs/paper/<date>_<time>/``; steps run two at a time (a Figure 10 sweep, whose jobs run
+two at a time, alone), each once the steps whose cached data it needs are done; the report
 ``report.md`` there puts every number of the paper beside ours, with the run or sweep
 it comes from. A step that fails is reported as such and the others still run.
 
@@ -91,16 +94,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grid", default="paper", choices=["quick", "paper"], help="Blasius grid preset (solver.grid)")
     ap.add_argument("--no-sweeps", action="store_true", help="leave out the Figure 10 sweeps")
     ap.add_argument("--out", type=Path, default=None, help="directory of the reproduction (default outputs/paper/<now>)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="run nothing: write the report of the reproduction in --out again (after a resumed sweep)")
     ap.add_argument("overrides", nargs="*", help="extra overrides for every step, e.g. data.cache_dir=/scratch/cache")
     a = ap.parse_args(argv)
+    if a.report_only and (a.out is None or not a.out.is_dir()):
+        ap.error("--report-only needs --out, the directory of an earlier reproduction")
     out = a.out or Path("outputs/paper") / time.strftime("%Y-%m-%d_%H-%M-%S")
     out.mkdir(parents=True, exist_ok=True)
     common = [f"solver.grid={a.grid}", "progress=false", *a.overrides]
     steps = {k: v for k, v in STEPS.items() if not (a.no_sweeps and v[0])}
     t0 = time.perf_counter()
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    ran = run_steps(steps, out, common, cores=max(1, min(2, cores)))
-    print(f"== all steps: {time.perf_counter() - t0:.0f} s", flush=True)
+    if a.report_only:
+        ran = {name: (out / name, 0 if (out / name).is_dir() else 1) for name in steps}
+    else:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        ran = run_steps(steps, out, common, cores=max(1, min(2, cores)))
+        print(f"== all steps: {time.perf_counter() - t0:.0f} s", flush=True)
     dirs = {name: ran[name][0] for name in steps}
     failed = [name for name in steps if ran[name][1] != 0]
     numbers: dict = {}

@@ -285,3 +285,15 @@ def test_one_stepping_gives_every_impulse_response_bitwise_as_separate_steppings
     # a column of a joint solve is a solve on its own, bit for bit
     b = np.random.default_rng(0).standard_normal((system.n, 3))
     np.testing.assert_array_equal(cn.lu.solve_columns(b), np.stack([cn.lu.solve(b[:, j]) for j in range(3)], axis=1))
+
+
+def test_the_fft_convolution_is_bitwise_the_same_on_one_thread_or_two():
+    import scipy.fft as sfft
+
+    rng = np.random.default_rng(4)
+    h, w = rng.standard_normal((300, 257)), rng.standard_normal(4000)
+    nfft = sfft.next_fast_len(w.size + 300, real=True)
+    wf = sfft.rfft(w, n=nfft)
+    one = blrun._fft_conv(h, wf, nfft, 100, 3000, workers=1)
+    np.testing.assert_array_equal(blrun._fft_conv(h, wf, nfft, 100, 3000, workers=2), one)
+    np.testing.assert_allclose(one[:, 7], np.convolve(w, h[:, 7])[100:3100], atol=1e-10)

@@ -37,7 +37,15 @@ import numpy as np
 
 from ..checks import require_finite
 from ..data import Dataset
-from ..data import open_format as fmt
+
+def _fmt():
+    """:mod:`dynobs.data.open_format`, imported when a file is read: it imports xarray and zarr
+    (about a second), which a run of another source, or the registration of this source's
+    schema, must not wait for."""
+    from ..data import open_format
+
+    return open_format
+
 
 #: what a file provides (:mod:`dynobs.sources.base`): its datasets are read, nothing else
 capabilities: frozenset[str] = frozenset({"load"})
@@ -68,7 +76,7 @@ def _open(path: str, key: str):
     if not p.is_dir():
         raise ValueError(f"solver.{key}={path!r} does not exist (expected a DATASET.zarr directory)")
     try:
-        xds, _ = fmt.open_xarray(p, check=False)
+        xds, _ = _fmt().open_xarray(p, check=False)
     except (ValueError, OSError, KeyError) as exc:
         raise ValueError(f"solver.{key}={path!r} is not an open-format dataset: {exc}") from None
     return xds
@@ -85,7 +93,7 @@ def validate(cfg: Config) -> None:
     dts = []
     for key, path in files:
         xds = _open(path, key)
-        names = fmt.sensor_names(xds)
+        names = _fmt().sensor_names(xds)
         for k in ("sensor", "cp"):
             name = getattr(cfg, k) or xds.attrs.get("input_sensor" if k == "sensor" else "downstream_sensor")
             if not name:
@@ -131,12 +139,12 @@ def input_sensor_x(cfg: Config) -> float:
     name = cfg.sensor or xds.attrs.get("input_sensor")
     if "sensor_x" not in xds:
         return math.nan
-    return float(dict(zip(fmt.sensor_names(xds), xds["sensor_x"].values))[name])
+    return float(dict(zip(_fmt().sensor_names(xds), xds["sensor_x"].values))[name])
 
 
 def signal_names(cfg: Config) -> list[str]:
     """The sensor signals of the learning file."""
-    return list(fmt.sensor_names(_open(cfg.path, "path")))
+    return list(_fmt().sensor_names(_open(cfg.path, "path")))
 
 
 def snapshot_x_range(cfg: Config) -> tuple[float, float]:
@@ -151,7 +159,7 @@ def snapshot_x_range(cfg: Config) -> tuple[float, float]:
 def sensor_words(cfg: Config) -> tuple[str, str]:
     """What the sensors s and cp are: their names and kinds in the file, with their positions."""
     xds = _open(cfg.path, "path")
-    names = fmt.sensor_names(xds)
+    names = _fmt().sensor_names(xds)
     xs = dict(zip(names, xds["sensor_x"].values)) if "sensor_x" in xds else {}
     kinds = dict(zip(names, xds["sensor_kind"].values)) if "sensor_kind" in xds else {}
 
@@ -197,7 +205,7 @@ def load(cfg: Config, role: str, *, n_time: int) -> Dataset:
         raise ValueError(f"{key} asks for {n_time} samples ({(n_time - 1) * cfg.dt:g} time units) but {where} holds "
                          f"{avail} ({(avail - 1) * cfg.dt:g}); lower {key}"
                          + ("" if i_split is None else " or move solver.split"))
-    ds = fmt.open_zarr(path, sensor=cfg.sensor or None, cp=cfg.cp or None, i0=i0, i1=i0 + n_time)
+    ds = _fmt().open_zarr(path, sensor=cfg.sensor or None, cp=cfg.cp or None, i0=i0, i1=i0 + n_time)
     t = ds.t - ds.t[0]
     if n_time > 1 and not np.allclose(np.diff(t), cfg.dt, rtol=1e-6, atol=0.0):
         raise ValueError(f"{path}: the time axis is not sampled every dt={cfg.dt:g} in samples {i0}..{i0 + n_time - 1} "

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -194,11 +195,17 @@ def _sha(*arrays: NDArray) -> str:
     return h.hexdigest()[:16]
 
 
-def _fft_conv(h: NDArray, wf: NDArray, nfft: int, n_spin: int, n_time: int) -> NDArray:
+def fft_workers() -> int:
+    """Threads of the FFT convolutions: the cores this process may use. Each column's transform
+    is computed alone whatever the threads, so the datasets are bitwise the same for any count."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _fft_conv(h: NDArray, wf: NDArray, nfft: int, n_spin: int, n_time: int, workers: int = 1) -> NDArray:
     """Causal convolution of kernels h (K+1, m) with the input whose rfft is ``wf``."""
-    hf = sfft.rfft(h, n=nfft, axis=0, workers=1)
+    hf = sfft.rfft(h, n=nfft, axis=0, workers=workers)
     hf *= wf[:, None]
-    return sfft.irfft(hf, n=nfft, axis=0, workers=1)[n_spin:n_spin + n_time]
+    return sfft.irfft(hf, n=nfft, axis=0, workers=workers)[n_spin:n_spin + n_time]
 
 
 def _write_convolution(wr: DatasetWriter, inputs: list[tuple[ImpulseResponse, NDArray]], g: NDArray,
@@ -218,13 +225,14 @@ def _write_convolution(wr: DatasetWriter, inputs: list[tuple[ImpulseResponse, ND
     else:
         c0 = int(state["c0"])
     ns = inputs[0][0].snapshots.shape[1]
+    workers = fft_workers()
     chunk = max(64, int(_CHUNK_BYTES // (16 * nfft)))
     last = time.monotonic()
     with progress_bar(ns, "snapshots (FFT convolution)", unit="entry", enabled=progress, initial=c0,
                       unit_scale=True) as bar:
         while c0 < ns:
             c1 = min(ns, c0 + chunk)
-            wr.snapshots[:, c0:c1] = sum(_fft_conv(ir.snapshots[:, c0:c1], xf, nfft, n_spin, n_time)
+            wr.snapshots[:, c0:c1] = sum(_fft_conv(ir.snapshots[:, c0:c1], xf, nfft, n_spin, n_time, workers)
                                          for ir, xf in fts)
             bar.update(c1 - c0)
             c0 = c1
