@@ -9,8 +9,9 @@ timed as part of the sweeps: "once the data exist"). Then each panel runs as
 ``python -m dynobs.run -m +sweep=...`` (joblib launcher, 2 processes) and the
 script prints the wall time of each panel and the per-job time split read
 from the jobs' metrics.json: load (data), POD/projection (cache read),
-identification, validation, logging (artefacts), and the rest (process,
-Hydra and imports).
+identification, oracle, validation, and the rest (process start, Hydra, imports,
+artefacts), once for each way a job's process starts (``--starts fork,spawn``:
+a fork of the launcher's worker, or a new interpreter), side by side.
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="quick grid, 2 sections, few points")
     ap.add_argument("--solver", default="blasius")
+    ap.add_argument("--starts", default="fork,spawn",
+                    help="how each job's process starts (DYNOBS_JOB_START), side by side: fork, spawn or both")
     a = ap.parse_args()
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     base = [f"solver={a.solver}"]
@@ -70,24 +73,28 @@ def main() -> int:
     elif a.solver == "ginzburg_landau":
         panels["fig10_k"] = ["pod.k=2,4,6,8,10,12,14,16"]
     rows = []
-    for name, extra in panels.items():
-        d = out / name
-        wall = run(["-m", f"+sweep={name}", *base, *extra, f"hydra.sweep.dir={d}"], env)
-        jobs = [json.loads(p.read_text()) for p in d.glob("*/metrics.json")]
-        ok = [j for j in jobs if j.get("status") == "ok"]
-        split = {k: np.mean([j.get(f"seconds_{k}", 0.0) for j in ok]) if ok else float("nan")
-                 for k in ("data", "pod", "ident", "validation", "artefacts", "total")}
-        rows.append((name, len(jobs), len(ok), wall, split))
+    for start in a.starts.split(","):
+        for name, extra in panels.items():
+            d = out / f"{name}-{start}"
+            wall = run(["-m", f"+sweep={name}", *base, *extra, f"hydra.sweep.dir={d}"],
+                       {**env, "DYNOBS_JOB_START": start})
+            jobs = [json.loads(p.read_text()) for p in d.glob("*/metrics.json")]
+            ok = [j for j in jobs if j.get("status") == "ok"]
+            split = {k: np.mean([j.get(f"seconds_{k}", 0.0) for j in ok]) if ok else float("nan")
+                     for k in ("data", "pod", "ident", "oracle", "validation", "total")}
+            rows.append((start, name, len(jobs), len(ok), wall, split))
     print()
-    print(f"{'panel':<12} {'jobs':>5} {'ok':>4} {'wall s':>8} | per job (mean s): {'load':>6} {'pod':>6} "
-          f"{'ident':>6} {'valid':>6} {'log':>6} {'in-job':>7}")
-    total = 0.0
-    for name, n, n_ok, wall, s in rows:
-        total += wall
-        print(f"{name:<12} {n:>5} {n_ok:>4} {wall:>8.1f} | {'':>17} {s['data']:>6.2f} {s['pod']:>6.2f} "
-              f"{s['ident']:>6.2f} {s['validation']:>6.2f} {s['artefacts']:>6.2f} {s['total']:>7.2f}")
-    print(f"both panels: {total:.1f} s wall ({total / 60:.1f} min) on 2 processes; target <= 20 min")
-    print("(in-job = seconds_total inside the job; wall also includes process start, Hydra and imports)")
+    print(f"load average after the runs: {os.getloadavg()[0]:.2f}")
+    print("| start | panel | jobs | ok | wall s | per 100 jobs s | per job: load | pod | ident | oracle | valid | "
+          "in-job | outside the job (start, Hydra, artefacts) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for start, name, n, n_ok, wall, s in rows:
+        outside = wall * 2 / max(n, 1) - s["total"]
+        print(f"| {start} | {name} | {n} | {n_ok} | {wall:.1f} | {100 * wall / max(n, 1):.1f} | {s['data']:.2f} | "
+              f"{s['pod']:.2f} | {s['ident']:.2f} | {s['oracle']:.2f} | {s['validation']:.2f} | {s['total']:.2f} | "
+              f"{outside:.2f} |")
+    print("(2 jobs at a time; per job: mean seconds inside the job, from its metrics.json; outside = 2 wall / jobs - "
+          "in-job: process start, Hydra, imports, artefacts and the table row; target: 100 jobs in <= 60 s)")
     return 0
 
 

@@ -20,6 +20,26 @@ from omegaconf import OmegaConf
 from .sweep_jobs import child_job, plan_jobs, write_record
 
 
+#: the sweep directory of a multirun that started and has not ended (this process's)
+_RUNNING: list[Path] = []
+
+
+def aggregate_unfinished() -> str | None:
+    """After a multirun ended by an error (a launcher's worker killed, a lost cluster job): aggregate
+    the jobs that ended and return what to tell the user, or None if no multirun was running."""
+    if not _RUNNING:
+        return None
+    from .sweep import aggregate, describe
+
+    sweep_dir = _RUNNING.pop()
+    try:
+        df, _ = aggregate(sweep_dir)
+        print(describe(sweep_dir, df), flush=True)
+    except Exception as exc:  # the jobs' own directories still hold everything
+        print(f"could not aggregate {sweep_dir}: {exc}", file=sys.stderr)
+    return f"the sweep stopped early; run its missing jobs into it with: python -m dynobs.sweep {sweep_dir} --resume"
+
+
 class DynobsCallback(Callback):
     """Refuse a reused run directory; plan a sweep before it starts and aggregate it at its end."""
 
@@ -41,10 +61,13 @@ class DynobsCallback(Callback):
         write_record(sweep_dir, jobs, swept, list(OmegaConf.to_container(hc.overrides.hydra, resolve=False)), table)
         print(f"sweep: {len(jobs)} jobs planned over {' '.join(swept) or '(no swept key)'} in {sweep_dir}",
               flush=True)
+        _RUNNING.append(sweep_dir)
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
         from .sweep import aggregate, describe
         from .tracking.tables import refresh_table
+
+        _RUNNING.clear()
 
         if "tracking" in config:  # the jobs appended their rows without refreshing the views
             try:

@@ -334,6 +334,11 @@ def _main() -> None:
             raise
         line, rc = describe_error(exc, _unknown_key_hint)
         print(line, file=sys.stderr)
+        from .callbacks import aggregate_unfinished
+
+        hint = aggregate_unfinished()  # a multirun cut short: what ended is aggregated, the rest can resume
+        if hint:
+            print(hint, file=sys.stderr)
         raise SystemExit(rc) from None
 
 

@@ -33,6 +33,8 @@ from .data.atomic import write_json_atomic
 RECORD = "sweep.json"
 #: ``<num>/<planned>`` in the environment of a job's process (a job of a sweep, not a lone run)
 CHILD_ENV = "DYNOBS_SWEEP_JOB"
+#: how a job's process starts: ``fork`` (Linux default: a fork of the worker) or ``spawn`` (a new interpreter)
+START_ENV = "DYNOBS_JOB_START"
 #: Hydra overrides that belong to the sweep, not to one job's run
 _SWEEP_ONLY = ("hydra.launcher", "hydra/launcher", "hydra.sweep", "hydra.sweeper", "hydra/sweeper", "hydra.mode",
                "hydra.run.dir", "hydra.job.num", "hydra.job.id", "hydra.output_subdir")
@@ -143,9 +145,11 @@ def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_plann
 
     On Linux the child is a fork of this worker, which has imported what a job needs once
     (:data:`_JOB_MODULES`), so a job costs its own work and not an interpreter's start;
-    elsewhere it is a new interpreter running ``cmd``.
+    elsewhere, or with ``DYNOBS_JOB_START=spawn`` in the environment, it is a new
+    interpreter running ``cmd``.
     """
-    if sys.platform.startswith("linux") and cmd[1:3] == ["-m", "dynobs.run"]:
+    fork = os.environ.get(START_ENV, "fork" if sys.platform.startswith("linux") else "spawn") == "fork"
+    if fork and cmd[1:3] == ["-m", "dynobs.run"]:
         return _run_forked(cmd[3:], cwd=cwd, job=f"{num}/{n_planned}")
     env = {**os.environ, CHILD_ENV: f"{num}/{n_planned}"}
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, preexec_fn=_die_with_parent)  # noqa: PLW1509

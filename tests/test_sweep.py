@@ -186,3 +186,17 @@ def test_a_sweep_killed_after_three_jobs_resumes_to_the_uninterrupted_summary(tm
     a, b = pd.read_csv(whole / "summary.csv"), pd.read_csv(cut / "summary.csv")
     assert list(b["n_ok"]) == [3, 3]
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_a_multirun_ended_by_an_error_is_aggregated_and_says_how_to_resume(tmp_path, capsys):
+    """A launcher's worker killed (joblib's TerminatedWorkerError) ends Hydra's multirun without its
+    end callback: the jobs that ended are aggregated all the same, and the resume command is named."""
+    from dynobs import callbacks
+
+    write_record(tmp_path, [["pod.k=8"], ["pod.k=10"]], ["pod.k"], [])
+    fake_job(tmp_path / "0", 500, 0, 80.0)
+    callbacks._RUNNING[:] = [tmp_path]
+    hint = callbacks.aggregate_unfinished()
+    assert hint is not None and f"python -m dynobs.sweep {tmp_path} --resume" in hint
+    assert (tmp_path / "summary.csv").exists() and "never-started" in set(pd.read_csv(tmp_path / "results.csv")["status"])
+    assert callbacks.aggregate_unfinished() is None  # once
