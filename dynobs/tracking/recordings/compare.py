@@ -211,7 +211,9 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
                 ref = max(peaks[q]["simulation"], peaks[q].get(obs, 0.0))
                 wild = [n for n in members if peaks[q][n] > CLIP_FACTOR * ref]
                 y_range = None
-                title = f"{label[q]}: simulation and {', '.join(members)}"
+                # a title that fits a 1280-pixel screen: the names are in the legend when there are many
+                title = (f"{label[q]}: simulation and {', '.join(members)}" if len(members) <= 2
+                         else f"{label[q]}: simulation and {len(members)} estimators")
                 if wild:
                     y_range = (0.0, 1.2 * ref) if q == "energy" else (-1.2 * ref, 1.2 * ref)
                     title += (f" (y clipped to the simulation's range; {', '.join(wild)} reach "
@@ -222,7 +224,7 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
         time_col = rrb.Tabs(*tabs, name="testing run")
         text = {"compare/summary": ("FITs", records_markdown(
                     [{"estimator": r.get("estimator"), "E %": r.get("fit_energy"), "y₁ %": r.get("fit_y1"),
-                      "c_p %": r.get("fit_cp"), "T_trans": r.get("t_trans")} for r in res.table])),
+                      "c_p %": r.get("fit_cp")} for r in res.table])),  # T_trans: in "table", transient and cost
                 "compare/claims": ("claims", claims_markdown(res.claims)),
                 "compare/table": ("table", tables_markdown(res.table)),
                 "compare/galerkin_study": ("Galerkin", records_markdown(res.galerkin_study)),
