@@ -24,6 +24,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -49,15 +50,24 @@ NEEDS = {"stability": (), "observer": (), "fig10_nsnap": ("observer",), "fig10_k
 
 
 def start_step(name: str, multirun: bool, overrides: list[str], out: Path, common: list[str]) -> subprocess.Popen:
-    """Start one step, its console output into ``<out>/<name>.log``; returns its process."""
+    """Start one step; its console output goes to ``<out>/<name>.log`` and, each line headed by
+    ``[name]``, to this console. Returns its process."""
     d = out / name
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     cmd = [sys.executable, "-m", "dynobs.run", *(["-m"] if multirun else []), *overrides, *common, f"{key}={d}"]
     print(f"== {name}: {' '.join(cmd[2:])}  (log: {out / (name + '.log')})", flush=True)
-    log = open(out / f"{name}.log", "w", encoding="utf-8")  # noqa: SIM115 - closed with the process
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                            env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
-    log.close()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, encoding="utf-8",
+                            errors="replace", env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
+
+    def forward() -> None:
+        with open(out / f"{name}.log", "w", encoding="utf-8") as log:
+            for line in proc.stdout:
+                log.write(line)
+                log.flush()
+                print(f"[{name}] {line}", end="", flush=True)
+
+    proc.forwarder = threading.Thread(target=forward, name=f"reproduce-{name}", daemon=True)
+    proc.forwarder.start()
     return proc
 
 
@@ -83,6 +93,8 @@ def run_steps(steps: dict[str, tuple[bool, list[str]]], out: Path, common: list[
         time.sleep(0.2)
         for name, (proc, t0) in list(running.items()):
             if proc.poll() is not None:
+                if getattr(proc, "forwarder", None) is not None:
+                    proc.forwarder.join(timeout=10)  # its last lines in the log
                 del running[name]
                 done[name] = (out / name, proc.returncode)
                 print(f"== {name}: exit {proc.returncode} after {time.perf_counter() - t0:.0f} s", flush=True)
