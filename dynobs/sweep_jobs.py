@@ -170,6 +170,7 @@ def _run_forked(args: list[str], *, cwd: str | Path | None, job: str) -> int:
 
     for name in _JOB_MODULES:
         importlib.import_module(name)
+    importlib.import_module("dynobs.export.format").warm_up()  # xarray's first Dataset imports dask
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()

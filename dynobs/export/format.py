@@ -197,6 +197,16 @@ def _attr(v: Any) -> Any:
     return v
 
 
+def warm_up() -> None:
+    """Import what :func:`write` uses and let xarray look up its array types once (the first
+    Dataset of a process imports dask, when installed, to know its arrays): a sweep's worker,
+    which forks a process per job, pays this once instead of in every job."""
+    import h5netcdf  # noqa: F401  (the ENGINE)
+    import xarray as xr
+
+    xr.Dataset({"warm": ("i", np.zeros(1))})
+
+
 def write(c: Contents, path: Path | str) -> Path:
     """Write ``c`` to ``path`` atomically (a temporary name beside it, then a rename)."""
     path = Path(path)
