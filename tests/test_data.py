@@ -231,3 +231,28 @@ def test_verify_command_checks_in_full_and_removes_on_demand(tmp_path, capsys):
     assert f"ok       dataset  {a}" in out and f"DAMAGED  dataset  {b}: snapshots.npy" in out
     assert main(["verify", "--remove", str(b)]) == 1 and not b.exists()
     assert main(["verify", str(tmp_path / "nothing-here")]) == 2
+
+
+def test_a_large_file_is_hashed_when_its_stamps_change_not_on_every_load(tmp_path, monkeypatch):
+    """Files over BULK_BYTES (a paper-grid POD basis) are checked by size and time stamps on each load, hashed
+    in full only when those change: a rewrite is caught even with its modification time set back (ctime)."""
+    import os
+
+    from dynobs.data import integrity
+
+    monkeypatch.setattr(integrity, "BULK_BYTES", 1000)
+    entry = tmp_path / "pod-x"
+    entry.mkdir()
+    np.savez(entry / "pod.npz", modes=np.ones((50, 10)))  # 4 kB > BULK_BYTES here
+    np.save(entry / "small.npy", np.ones(3))
+    integrity.seal(entry, "pod")
+    scanned = []
+    real = integrity.scan_file
+    monkeypatch.setattr(integrity, "scan_file", lambda p: scanned.append(p.name) or real(p))
+    integrity.check_entry(entry, "pod")
+    assert scanned == ["small.npy"]  # the large file is not read again
+    st = (entry / "pod.npz").stat()
+    np.savez(entry / "pod.npz", modes=np.full((50, 10), 2.0))  # same size, other content
+    os.utime(entry / "pod.npz", ns=(st.st_atime_ns, st.st_mtime_ns))
+    with pytest.raises(integrity.DamagedEntry, match="content differs"):
+        integrity.check_entry(entry, "pod")

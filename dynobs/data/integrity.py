@@ -11,9 +11,11 @@ never trusted.
 
 * ``content.json`` reads, is of the expected kind, and its content id matches its file list;
 * every listed file is there with its recorded size;
-* every small file (metadata, signals, grid, POD arrays) is hashed again, and its arrays
-  checked finite: metadata and signals are verified on every load;
-* a bulk file (``snapshots.npy``, gigabytes on the paper grid) is hashed and checked
+* every small file (metadata, signals, grid, the POD arrays of a small flow) is hashed
+  again, and its arrays checked finite: metadata and signals are verified on every load;
+* a bulk file (``snapshots.npy``, gigabytes on the paper grid, and any file over
+  :data:`BULK_BYTES`: a paper-grid POD basis, a full-state impulse response, which a sweep
+  reads in every job) is hashed and checked
   finite in full when it was written (at :func:`seal`), whenever its size or
   modification/change time differ from those recorded (writing to a file updates its
   change time, which no user call can set back), and on demand (``full=True``,
@@ -47,6 +49,8 @@ CONTENT_FILE = "content.json"
 CONTENT_FORMAT = 1
 #: files checked by size and time stamps between full checks (everything else is hashed on every load)
 BULK_FILES = ("snapshots.npy",)
+#: files larger than this are bulk too: checked by size and time stamps between full checks
+BULK_BYTES = 2**24
 KINDS = ("dataset", "pod", "impulse", "arrays")
 #: name prefixes of the state a resumable build keeps next to an entry's files (not content)
 BUILD_STATE = ("checkpoint", "signals_partial")
@@ -296,7 +300,7 @@ def check_entry(path: Path | str, kind: str | None = None, *, full: bool = False
         if stamp["size"] != want["size"]:
             raise DamagedEntry(path, name, f"{stamp['size']} bytes, {want['size']} when it was sealed "
                                            "(truncated or overwritten)")
-        bulk = name in BULK_FILES
+        bulk = name in BULK_FILES or want["size"] > BULK_BYTES
         changed = stamp["mtime_ns"] != want.get("mtime_ns") or stamp["ctime_ns"] != want.get("ctime_ns")
         if bulk and not full and not changed:
             continue
