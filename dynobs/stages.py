@@ -37,7 +37,7 @@ from . import pod_run
 from . import validation as val
 from .config import Plan, RunConfig
 from .control.window import Window
-from .data import Dataset, cached_dataset, cached_entry, config_hash, publish, write_json_atomic
+from .data import Dataset, cached_arrays, cached_dataset, cached_entry, config_hash, publish, write_json_atomic
 from .progress import progress
 from .sources import NoiseResponse, get_source, provides, require
 
@@ -161,9 +161,10 @@ class PODResult:
     pod: pod_mod.POD
     Y_learn: np.ndarray  # (k, n_learn)
     Y_test: np.ndarray  # (k, n_test)
+    content_id: str | None = None  # of the cache entry it was read from (None if computed in place)
 
     def truncate(self, k: int) -> PODResult:
-        return PODResult(self.pod.truncate(k), self.Y_learn[:k], self.Y_test[:k])
+        return PODResult(self.pod.truncate(k), self.Y_learn[:k], self.Y_test[:k], self.content_id)
 
 
 class _Restricted:
@@ -256,7 +257,8 @@ def cached_pod(path: Path, key: dict, compute: Callable[[], PODResult], weights:
             raise ValueError(f"the POD basis {path} holds NaN or Inf: the learning data are degenerate; "
                              "check pod.n_snap_pod, pod.t_start and the solver.* config")
         with np.load(path / "pod.npz") as z:
-            return PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], weights), z["Y_learn"], z["Y_test"])
+            return PODResult(pod_mod.POD(z["modes"], z["eigenvalues"], weights), z["Y_learn"], z["Y_test"],
+                             rec.content_id)
 
     try:
         res = read()
@@ -289,8 +291,28 @@ def oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cac
     ``fit_energy_oracle``: driven by the same s as the observer, from rest at the same
     instant (the best any observer started there can do); ``fit_energy_oracle_full``: driven
     by the whole testing record from t = 0 (what the transient costs). Empty if the solver
-    has no ``noise_response``.
+    has no ``noise_response``. It depends on the flow, the POD basis, the testing run and the
+    validation window, not on the identification: with a cached basis and testing run it is
+    computed once and kept (``<cache>/oracle``), so the jobs of a sweep over N_snap or the
+    learning section share it.
     """
+    if not provides(cfg.solver.name, "noise_response"):
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
+    if pr.content_id is None or test.content_id is None:
+        return _oracle_metrics(cfg, plan, test, pr, cache_root)
+    key = {"solver": dataclasses.asdict(cfg.solver), "pod": pr.content_id, "k": pr.pod.k, "test": test.content_id,
+           "window": list(plan.window), "val_i0": plan.val_i0, "memory_gib": cfg.limits.memory_limit_gib()}
+    held: dict[str, Any] = {}
+
+    def compute() -> dict[str, np.ndarray]:
+        held.update(_oracle_metrics(cfg, plan, test, pr, cache_root))
+        return {k: np.asarray(v) for k, v in held.items()}
+
+    arrays = cached_arrays(cache_root / "oracle" / f"oracle-{config_hash(key)}", compute, what="Wiener oracle")
+    return held or {k: v.item() for k, v in arrays.items()}
+
+
+def _oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path) -> dict[str, Any]:
     resp = noise_response(cfg, cache_root)
     if resp is None:
         return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}

@@ -249,3 +249,24 @@ def test_the_predictor_in_blocks_of_outputs_is_the_same_and_its_peak_is_what_gri
     np.testing.assert_array_equal(blocks.taps, whole.taps)
     assert blocks.innovation_variance == whole.innovation_variance
     assert peak <= grid_bytes(lags.size, 24, 1) + h_Y.nbytes, (peak, grid_bytes(lags.size, 24, 1))
+
+
+def test_the_oracle_of_a_cached_basis_is_computed_once_and_read_back_bitwise(compose_cfg, tmp_path, monkeypatch) -> None:
+    """Jobs that share the flow, the POD basis, the testing run and the window (a sweep over N_snap or the
+    section) share the oracle: the second reads it from the cache, bit for bit."""
+    from omegaconf import OmegaConf
+
+    from dynobs.config import make_plan
+
+    cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", "solver.n_points=100", "progress=false",
+                                           f"data.cache_dir={tmp_path}"]))
+    plan = make_plan(cfg)
+    learn, test = P.get_datasets(cfg, plan, tmp_path)
+    pr = P.get_pod(cfg, plan, learn, test, tmp_path)
+    first = P.oracle_metrics(cfg, plan, test, pr, tmp_path)
+    monkeypatch.setattr(P, "_oracle_metrics", lambda *a: pytest.fail("the oracle was computed again"))
+    again = P.oracle_metrics(cfg, plan, test, P.get_pod(cfg, plan, learn, test, tmp_path), tmp_path)
+    assert again == first and all(type(again[k]) is type(first[k]) for k in first)
+    other = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, sensor_noise=0.01))
+    with pytest.raises(pytest.fail.Exception):  # another noise level is another oracle
+        P.oracle_metrics(other, make_plan(other), test, pr, tmp_path)
