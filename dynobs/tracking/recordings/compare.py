@@ -216,8 +216,7 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
                          else f"{label[q]}: simulation and {len(members)} estimators")
                 if wild:
                     y_range = (0.0, 1.2 * ref) if q == "energy" else (-1.2 * ref, 1.2 * ref)
-                    title += (f" (y clipped to the simulation's range; {', '.join(wild)} reach "
-                              + ", ".join(f"{peaks[q][n]:.2g}" for n in wild) + ")")
+                    title += " · clipped: " + ", ".join(f"{n} ↑ {peaks[q][n]:.0e}" for n in wild)
                 views.append(series_view(title, ents, n_range, timeline=rec.timeline, legend=q == "energy",
                                          y_range=y_range))
             tabs.append(rrb.Vertical(*views, name=tab))
