@@ -56,7 +56,8 @@ Numbers = Mapping[str, tuple[Any, str]]
 
 #: rows with no published value: the causal Wiener predictor (dynobs.oracle), beside the observer's FIT
 OURS_ONLY = {"fit_energy_oracle": Published(None, "§3.2, Eqs. (3.3)-(3.4)",
-                                             "FIT of the energy of the best causal estimator (Wiener oracle) (%)")}
+                                             "FIT of the energy of the least-mean-square causal estimator (Wiener predictor): "
+                                             "a reference, not a bound on FIT_E (%)")}
 
 
 def observer_numbers(metrics: Mapping[str, Any], source: str, group_velocity: float | None = None) -> dict:

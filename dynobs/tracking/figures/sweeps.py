@@ -29,8 +29,9 @@ def plot_fig10(summary: pd.DataFrame, key: str, metric: str = "fit_energy", *, f
     ax.errorbar(x, mean, yerr=s[f"{metric}_std"], fmt="ko-", ecolor="tab:blue",
                 elinewidth=2, capsize=4, label="observer")
     if f"{metric}_oracle_mean" in s and s[f"{metric}_oracle_mean"].notna().any():  # the Wiener oracle beside it
+        role = "bound" if metric == "fit_mse" else "reference"  # it bounds the mean-square FIT, not FIT_E
         ax.errorbar(x, s[f"{metric}_oracle_mean"], yerr=s[f"{metric}_oracle_std"], fmt="s--", color="tab:orange",
-                    capsize=3, label="Wiener oracle")
+                    capsize=3, label=f"Wiener predictor ({role})")
         ax.legend(loc="lower right")
     lo = np.nanmin(mean - std) if mean.notna().any() else 0.0
     y0 = max(lo - 5, Y_FLOOR)
