@@ -6,13 +6,14 @@ atomic writes, cache keys and cache entries. ``python -m dynobs.data verify <pat
 checks entries in full (datasets, POD bases, impulse responses, sealed arrays).
 """
 
-from .cache import (CacheUnusable, atomic_path, cached_arrays, cached_dataset, cached_entries, cached_entry, config_hash, discard, publish,
-                    save_npz_atomic, write_json_atomic, write_text_atomic)
+from .cache import (CacheUnusable, atomic_path, cached_arrays, cached_dataset, cached_entries, cached_entry, config_hash,
+                    discard, publish, save_npz_atomic, write_json_atomic, write_text_atomic)
 from .integrity import DamagedEntry, Record, check_entry, seal
 from .store import Dataset, DatasetWriter, SnapshotGrid, load_dataset
 
 __all__ = [
-    "Dataset", "DatasetWriter", "SnapshotGrid", "load_dataset", "cached_arrays", "cached_dataset", "cached_entries", "cached_entry", "config_hash",
+    "Dataset", "DatasetWriter", "SnapshotGrid", "load_dataset", "cached_arrays", "cached_dataset", "cached_entries",
+    "cached_entry", "config_hash",
     "atomic_path", "write_json_atomic", "write_text_atomic", "save_npz_atomic", "publish", "discard",
     "CacheUnusable", "DamagedEntry", "Record", "check_entry", "seal",
 ]

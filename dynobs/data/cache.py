@@ -210,7 +210,8 @@ def cached_entries(
         return rec  # no lock needed to read a sound entry
     why_not = _writable(path.parent)
     if why_not is not None:
-        state = f"is not usable ({problem}) and cannot be rebuilt" if problem else "is not in the cache and cannot be made"
+        state = (f"is not usable ({problem}) and cannot be rebuilt" if problem
+                 else "is not in the cache and cannot be made")
         raise CacheUnusable(f"{what[want]} {path} {state}: {path.parent} is not a writable directory ({why_not}); "
                             f"set {key} to a writable directory")
     with _build_lock(Path(lock), what[want]):

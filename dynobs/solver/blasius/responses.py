@@ -221,8 +221,8 @@ def _build(system: BlasiusSystem, paths: dict[str, Path], keys: dict[str, dict],
     ck = parts[names[0]] / "checkpoint.npz"
     shapes = {"snapshots": (K + 1, system.snap_grid.n_space), "signals": (len(system.sensor_names), K + 1),
               "states": (K + 1, system.n)}
-    files = {n: ([("states.npy", "states")] if n == "state" else [("snapshots.npy", "snapshots"), ("signals.npy", "signals")])
-             for n in names}
+    window = [("snapshots.npy", "snapshots"), ("signals.npy", "signals")]
+    files = {n: [("states.npy", "states")] if n == "state" else window for n in names}
     state = _load_checkpoint(ck) if ck.exists() else None
     arrays: dict = {}
     try:
