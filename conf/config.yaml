@@ -11,6 +11,8 @@ defaults:
   - ident: markov
   - control: none
   - solver: blasius
+  # source=file: the file source with its keys under source.* (conf/source/file.yaml); none by default
+  - source: null
   - experiment: null
   # per-flow settings of an experiment (conf/solver_experiment/<solver>_<experiment>.yaml), if any
   - optional solver_experiment: ${solver}_${experiment}

@@ -83,6 +83,7 @@ class RunConfig:
     """The whole run: one group per stage, the task and the experiment's name."""
 
     solver: Any = None
+    source: Any = None  #: source=file: the keys of solver=file under source.* (conf/source/file.yaml)
     pod: PODConfig = field(default_factory=PODConfig)
     ident: IdentConfig = field(default_factory=IdentConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
@@ -127,6 +128,9 @@ def check_known_keys(tree: dict[str, Any]) -> None:
     root = _schema_fields(RunConfig)
     if solver_name in REGISTRY:
         root["solver"] = get_source(solver_name).Config()
+    source_name = (tree.get("source") or {}).get("name")
+    if source_name in REGISTRY:  # source=NAME: the keys of solver=NAME under source.*
+        root["source"] = get_source(source_name).Config()
 
     def walk(node: dict[str, Any], schema: dict[str, Any], prefix: str) -> None:
         for key, value in node.items():

@@ -1,6 +1,7 @@
 """The open dataset format (zarr v3), its content id, and the file source (solver=file) on GL data."""
 
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -12,7 +13,7 @@ from omegaconf import OmegaConf
 
 from dynobs import stages as P
 from dynobs.tasks import observer as T_obs
-from dynobs.config import make_plan
+from dynobs.config import check_known_keys, make_plan
 from dynobs.data import DamagedEntry
 from dynobs.data.check import check_dataset
 from dynobs.data.importers import import_file
@@ -79,6 +80,27 @@ def test_content_id_is_reproducible_and_damage_is_detected(gl, tmp_path):
     with pytest.raises(DamagedEntry, match="signals"):
         open_zarr(tmp_path / "b.zarr")
     assert any("signals" in line for line in check_dataset(tmp_path / "b.zarr"))
+
+
+def test_verify_checks_zarr_datasets_in_full(gl, tmp_path, capsys):
+    """python -m dynobs.data verify finds .zarr datasets among cache entries and hashes every chunk."""
+    from dynobs.data.__main__ import main
+
+    root, learn, _, _ = gl
+    export_zarr(learn, tmp_path / "c" / "imported" / "a.zarr")
+    assert main(["verify", str(tmp_path / "c")]) == 0
+    out = capsys.readouterr().out
+    assert "ok       zarr" in out and "1 entries: 1 sound" in out
+    chunk = tmp_path / "c" / "imported" / "a.zarr" / "snapshots" / "c" / "0" / "0" / "0"
+    raw = bytearray(chunk.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    stamp = chunk.stat()
+    chunk.write_bytes(bytes(raw))
+    os.utime(chunk, ns=(stamp.st_atime_ns, stamp.st_mtime_ns))  # same size and mtime: only a full hash sees it
+    assert main(["verify", "--remove", str(tmp_path / "c" / "imported" / "a.zarr")]) == 1
+    out = capsys.readouterr().out
+    assert "DAMAGED  zarr" in out and "snapshots/c/0/0/0: content differs" in out and "import its file again" in out
+    assert chunk.exists()  # a user's dataset is never removed: no run rebuilds it
 
 
 def test_interrupted_write_leaves_nothing(gl, tmp_path):
@@ -169,30 +191,44 @@ def test_file_source_config_errors_name_the_key(gl, tmp_path):
             P.get_datasets(cfg, plan, tmp_path)
 
 
-def test_cli_import_check_and_run(gl, tmp_path):
-    """The README's commands: import a file by the command line, check it, run the observer on it."""
-    root, learn, _, _ = gl
-    f = learn.grid.to_fields(np.asarray(learn.snapshots))
-    xr.Dataset({"ur": (("x", "t"), f[0]), "ui": (("x", "t"), f[1]), "s200": (("t",), learn.s)},
-               coords={"x": learn.grid.coords["x"], "t": learn.t}).to_netcdf(tmp_path / "mine.nc")
+def test_source_file_is_solver_file_with_its_keys_under_source(tmp_path):
+    """source=file source.KEY=... composes the same run as solver=file solver.KEY=...; typos name the key."""
+    keys = {"path": "L.zarr", "path_test": "T.zarr", "sensor": "s1", "cp": "c2", "dt": "0.5"}
+    a = _cfg(tmp_path, "source=file", *(f"source.{k}={v}" for k, v in keys.items()))
+    b = _cfg(tmp_path, "solver=file", *(f"solver.{k}={v}" for k, v in keys.items()))
+    assert a.solver == b.solver and a.solver.path == "L.zarr" and a.solver.dt == 0.5
+    assert dataclasses.replace(a, source=None) == b  # the file's time scales (conf/solver/file.yaml) too
+    with pytest.raises(Exception, match="pat"):
+        _cfg(tmp_path, "source=file", "source.pat=L.zarr")
+    with pytest.raises(ValueError, match=r"source\.pat is not a config key; did you mean source\.path"):
+        check_known_keys({"solver": {"name": "file"}, "source": {"name": "file", "pat": "L.zarr"}})
+
+
+def test_cli_readme_commands(tmp_path):
+    """The README's commands on the example file: import a netCDF record, check it, run source=file on it."""
+    from dynobs.solver.example import write_example_netcdf
+
+    write_example_netcdf(tmp_path / "example")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     run = lambda *a: subprocess.run([sys.executable, "-m", *a], capture_output=True, text=True, env=env,
                                     cwd=tmp_path)
-    r = run("dynobs.data", "import", "mine.nc", "--to", "mine.zarr", "--time", "t", "--components", "ur,ui",
-            "--grid", "x", "--sensor", "s=s200@-7", "--probe", "cp=ur@x=12")
+    r = run("dynobs.data", "import", "example/run.nc", "--to", "example/run.zarr", "--time", "t", "--components",
+            "ur,ui", "--grid", "x", "--weights", "w", "--sensor", "s=s@-7", "--sensor", "cp=cp@12")
     assert r.returncode == 0, r.stderr
-    r = run("dynobs.data", "check", "mine.zarr")
+    r = run("dynobs.data", "check", "example/run.zarr")
     assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stdout
-    r = run("dynobs.data", "import", "mine.nc", "--to", "bad.zarr", "--time", "t", "--components", "ur,uq",
-            "--grid", "x", "--sensor", "s=s200")
-    assert r.returncode == 1 and r.stderr.strip() == "mine.nc: uq: no such variable (the file holds " \
-        "['s200', 't', 'ui', 'ur', 'x'])"
+    r = run("dynobs.data", "import", "example/run.nc", "--to", "bad.zarr", "--time", "t", "--components", "ur,uq",
+            "--grid", "x", "--sensor", "s=s")
+    assert r.returncode == 1 and r.stderr.strip() == "example/run.nc: uq: no such variable (the file holds " \
+        "['cp', 's', 't', 'ui', 'ur', 'w', 'x'])"
     assert not (tmp_path / "bad.zarr").exists() and not (tmp_path / "bad.zarr.partial").exists()
-    r = run("dynobs.run", "solver=file", "solver.path=mine.zarr", "solver.split=2000", "solver.cp=cp",
-            "data.learn_duration=1900", "ident.section=0", f"data.cache_dir={tmp_path / 'cache'}",
-            "progress=false", f"hydra.run.dir={tmp_path / 'run'}")
+    r = run("dynobs.run", "source=file", "source.path=example/run.zarr", "source.sensor=s", "source.cp=cp",
+            "source.split=3650", f"data.cache_dir={tmp_path / 'cache'}", "progress=false", "tracking.rerun=false",
+            "tracking.figures=false", f"hydra.run.dir={tmp_path / 'run'}")
     assert r.returncode == 0, r.stderr[-2000:]
-    assert (tmp_path / "run" / "metrics.json").exists()
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["status"] == "ok" and m["fit_energy"] > 90  # the amplifier's observer, as on the built-in flow
+    assert (tmp_path / "run" / "observer.nc").exists()
 
 
 def test_example_datasets_carry_their_sensors(tmp_path):

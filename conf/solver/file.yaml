@@ -4,6 +4,8 @@
 # and run with
 #   python -m dynobs.run solver=file solver.path=DATASET.zarr solver.sensor=NAME solver.cp=NAME2 \
 #       solver.path_test=TEST.zarr          (or solver.split=T: the testing part of one record starts at T)
+# or, the same, with the keys under source.* (conf/source/file.yaml):
+#   python -m dynobs.run source=file source.path=DATASET.zarr source.sensor=NAME
 # A file provides snapshots and signals only: no Wiener oracle (no noise responses), no sensor noise.
 # The time scales below are those of the example dataset (the Ginzburg–Landau amplifier sampled
 # every 0.5, as python -m dynobs.solver.example writes it); set data.*, pod.*, ident.* and

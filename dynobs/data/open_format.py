@@ -286,6 +286,38 @@ def check_zarr(path: Path | str, *, full: bool = False) -> Record:
     return Record(path, "dataset", rec["content_id"], files, dict(rec.get("info") or {}))
 
 
+def is_dataset_dir(path: Path | str) -> bool:
+    """Whether ``path`` is an open-format dataset (a zarr group of this format, sealed or not)."""
+    path = Path(path)
+    if (path / RECORD).exists():
+        return True
+    try:
+        attrs = json.loads((path / "zarr.json").read_text(encoding="utf-8")).get("attributes") or {}
+    except (OSError, ValueError, AttributeError):
+        return False
+    return attrs.get("format") == FORMAT_NAME
+
+
+def find_datasets(root: Path | str) -> list[Path]:
+    """Open-format datasets at or below ``root`` (``.partial`` writes excluded; nothing inside a dataset)."""
+    root = Path(root)
+    if root.is_dir() and is_dataset_dir(root):
+        return [root]
+    out = []
+    for dirpath, dirnames, _ in os.walk(root):
+        keep = []
+        for d in sorted(dirnames):
+            p = Path(dirpath) / d
+            if ".partial" in d or ".discarded" in d or ".replaced" in d:
+                continue
+            if is_dataset_dir(p):
+                out.append(p)
+            else:
+                keep.append(d)
+        dirnames[:] = keep  # never walk into a dataset's chunk directories
+    return sorted(out)
+
+
 # ---- reading -------------------------------------------------------------------------------------
 
 

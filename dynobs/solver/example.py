@@ -2,11 +2,18 @@
 
 ``python -m dynobs.solver.example --to DIR`` writes ``DIR/learn.zarr`` and ``DIR/test.zarr``
 (two runs of the built-in amplifier, noise seeds 1 and 2, sampled every 0.5, the time
-scales of ``conf/solver/file.yaml``), so that the two commands of the README (import, run)
-can be tried on a file without a file of one's own::
+scales of ``conf/solver/file.yaml``)::
 
-    python -m dynobs.run solver=file solver.path=DIR/learn.zarr solver.path_test=DIR/test.zarr \\
-        solver.sensor=s solver.cp=cp
+    python -m dynobs.run source=file source.path=DIR/learn.zarr source.path_test=DIR/test.zarr \\
+        source.sensor=s source.cp=cp
+
+``--netcdf`` writes instead ``DIR/run.nc``: one record of the amplifier as another code would
+write it (plain netCDF, no dynobs attributes), so that the two commands of the README (import,
+run) can be tried on a file without a file of one's own::
+
+    python -m dynobs.data import DIR/run.nc --to DIR/run.zarr --time t --components ur,ui --grid x \\
+        --weights w --sensor s=s@-7 --sensor cp=cp@12
+    python -m dynobs.run source=file source.path=DIR/run.zarr source.sensor=s source.cp=cp source.split=3650
 
 The snapshots, weights and sensors are those of ``solver=ginzburg_landau``, so the run
 identifies the same observer as the built-in flow.
@@ -16,10 +23,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import tempfile
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ..data import load_dataset
 from ..data.open_format import export_zarr
@@ -27,6 +36,9 @@ from . import ginzburg_landau as gl
 
 #: (file name, seed, duration) of the example runs: the ``data.*`` defaults of conf/solver/file.yaml
 RUNS = (("learn.zarr", 1, 3600.0), ("test.zarr", 2, 1100.0))
+#: (file name, seed, duration) of the netCDF example: learning (3600) and testing (1100) parts after
+#: the split at 3650 (the README's source.split=3650)
+RECORD = ("run.nc", 1, 4800.0)
 
 
 def write_example(directory: Path | str, *, runs=RUNS, cfg: gl.Config | None = None,
@@ -65,11 +77,56 @@ def write_example(directory: Path | str, *, runs=RUNS, cfg: gl.Config | None = N
     return out
 
 
+def write_example_netcdf(directory: Path | str, *, record=RECORD, cfg: gl.Config | None = None,
+                         progress: bool = False) -> Path:
+    """Simulate one run of the amplifier and write it as a plain netCDF file under ``directory``.
+
+    The file holds what a user's own code would: the real and imaginary parts ``ur``, ``ui``
+    (t, x), the quadrature weights ``w`` (x), the sensor signals ``s`` and ``cp`` (t) and the
+    coordinates ``t``, ``x``; it is imported with ``python -m dynobs.data import`` (module
+    docstring).
+
+    Parameters
+    ----------
+    directory : path
+        Created if absent; an existing file of that name is replaced.
+    record : (name, seed, duration)
+    cfg : ginzburg_landau.Config, optional
+        The amplifier (default: the built-in one).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    cfg = cfg or gl.Config()
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    name, seed, duration = record
+    n_time = int(round(duration / cfg.dt)) + 1
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        store = Path(tmp) / "run"
+        gl.simulate(cfg, n_time=n_time, rng=np.random.default_rng(seed), path=store, progress=progress)
+        ds = load_dataset(store)
+        ur, ui = ds.grid.to_fields(np.asarray(ds.snapshot_data).T)  # (component, x, t)
+        w = ds.grid.to_fields(ds.weights[:, None])[0, :, 0]
+        xds = xr.Dataset({"ur": (("t", "x"), ur.T), "ui": (("t", "x"), ui.T), "w": (("x",), w),
+                          "s": (("t",), ds.s), "cp": (("t",), ds.sensors["cp"])},
+                         coords={"t": ds.t, "x": ds.grid.coords["x"]},
+                         attrs={"title": f"Ginzburg-Landau amplifier, noise seed {seed}"})
+        tmp_file = Path(tmp) / name
+        xds.to_netcdf(tmp_file)
+        out = directory / name
+        os.replace(tmp_file, out)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dynobs.solver.example", description=__doc__.split("\n\n")[0])
     ap.add_argument("--to", type=Path, required=True, help="directory of the example datasets")
+    ap.add_argument("--netcdf", action="store_true", help="write one record as plain netCDF (run.nc) instead")
     args = ap.parse_args(argv)
-    for p in write_example(args.to):
+    for p in ([write_example_netcdf(args.to)] if args.netcdf else write_example(args.to)):
         print(p)
     return 0
 

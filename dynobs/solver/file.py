@@ -5,7 +5,10 @@ DNS written by another code, a PIV campaign with wall sensors) takes the place o
 built-in solvers once it is in the open dataset format (:mod:`dynobs.data.open_format`;
 ``python -m dynobs.data import FILE --to DATASET.zarr``)::
 
-    python -m dynobs.run solver=file solver.path=DATASET.zarr solver.sensor=NAME solver.cp=NAME2
+    python -m dynobs.run source=file source.path=DATASET.zarr source.sensor=NAME source.cp=NAME2
+
+(``source=file source.KEY=...`` is ``solver=file solver.KEY=...``: ``conf/source/file.yaml``
+composes this source and reads every ``solver.*`` key from ``source.*``.)
 
 Learning and testing come from two datasets (``solver.path`` and ``solver.path_test``) or
 from two parts of one record: the learning run from its start, the testing run from the
