@@ -31,3 +31,5 @@ validation:
   window: [200.0, 1000.0]
   fields_at: [110.0, 200.0]
   transient_window: 10.0
+compare:
+  field_at: [500.0]      # instants of the testing run where experiment=compare_file compares fields

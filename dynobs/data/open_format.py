@@ -104,8 +104,8 @@ def dataset_to_xarray(ds: Dataset, *, provenance: Mapping[str, Any] | None = Non
     for d in dims:
         if d in g.coords:
             coords[d] = (d, np.asarray(g.coords[d], float))
-    names = ["s", *ds.sensors]
-    sig = np.stack([np.asarray(ds.s, float), *[np.asarray(ds.sensors[k], float) for k in ds.sensors]])
+    names = ["s", *(k for k in ds.sensors if k != "u")]  # u, the actuator signal of §6, is ``actuator``
+    sig = np.stack([np.asarray(ds.s, float), *[np.asarray(ds.sensors[k], float) for k in names[1:]]])
     meta = dict(ds.meta)
     pos = meta.get("sensor_x", {})
     kinds = meta.get("sensor_kind", {})
@@ -118,6 +118,8 @@ def dataset_to_xarray(ds: Dataset, *, provenance: Mapping[str, Any] | None = Non
         coords["sensor_op"] = ("sensor_op", np.array(list(ds.sensor_ops), dtype=object))
         data["sensor_ops"] = (("sensor_op", "component", *dims),
                               np.stack([np.asarray(v, float).reshape(shape) for v in ds.sensor_ops.values()]))
+    if "u" in ds.sensors:
+        data["actuator"] = (("time",), np.asarray(ds.sensors["u"], float))
     if with_snapshots:
         data["snapshots"] = (("time", "component", *dims),
                              np.asarray(ds.snapshot_data).reshape((ds.n_time, *shape)))

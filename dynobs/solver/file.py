@@ -21,9 +21,12 @@ A file is a source that is read, not simulated (:data:`capabilities` is ``{"load
 :mod:`dynobs.sources.base`): no noise responses (so no Wiener oracle and no
 ``solver.sensor_noise``, which is relative to the flow's stationary var(s)), no exact
 system, no actuator response, no full state; a task that needs one fails before any
-work, naming the capability. A file may hold an actuator signal
-(:func:`capabilities_of` says so), but not the actuator's impulse response the control
-task closes its loop with.
+work, naming the capability and (:func:`why_missing`) what the file lacks. A file may hold
+an actuator signal (:func:`capabilities_of` says so), but not the actuator's impulse
+response the control task closes its loop with. The comparison task runs the estimators
+that need only data (the identified observer, LSE from any sensors of the file:
+``experiment=compare_file``); the Galerkin-Kalman observer and the true system's Kalman
+filter are refused, naming the capability.
 
 References
 ----------
@@ -138,8 +141,21 @@ def input_sensor_x(cfg: Config) -> float:
 
 
 def signal_names(cfg: Config) -> list[str]:
-    """The sensor signals of the learning file."""
-    return list(fmt.sensor_names(_open(cfg.path, "path")))
+    """The sensor signals of the learning file, named as the datasets read from it name them: the
+    input sensor ``s``, the downstream sensor ``cp``, the others by their names in the file."""
+    xds = _open(cfg.path, "path")
+    rename = {cfg.sensor or xds.attrs.get("input_sensor"): "s", cfg.cp or xds.attrs.get("downstream_sensor"): "cp"}
+    return [rename.get(n, n) for n in fmt.sensor_names(xds)]
+
+
+def why_missing(cfg: Config, capability: str) -> str:
+    """Why this file lacks ``capability`` (:func:`dynobs.sources.require` adds it to its one line)."""
+    if capability == "actuator":
+        if "actuator" in _open(cfg.path, "path"):
+            return (f"{cfg.path} holds an actuator signal, but closing the loop needs the flow's response to "
+                    "the actuator (its impulse response), which a recorded dataset does not hold")
+        return f"{cfg.path} holds no actuator signal (variable 'actuator') and no response to one"
+    return "a recorded dataset holds snapshots and sensor signals only"
 
 
 def snapshot_x_range(cfg: Config) -> tuple[float, float]:

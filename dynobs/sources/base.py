@@ -45,7 +45,9 @@ The optional capabilities and the functions they stand for:
 
 A task asks for a capability with :func:`require` (a one-line error naming the task, the
 capability and the source) or :func:`provides`; it never tests a source's name or
-attributes.
+attributes. A source may also define ``why_missing(cfg, capability)`` -> str: what, in its
+data, it lacks (a file: "holds an actuator signal but not the actuator's response"), which
+:func:`require` adds to its line when it is given the config.
 
 References
 ----------
@@ -116,13 +118,17 @@ def provides(name: str, capability: str) -> bool:
     return capability in get_source(name).capabilities
 
 
-def require(name: str, capability: str, needed_by: str) -> ModuleType:
+def require(name: str, capability: str, needed_by: str, cfg: Any = None) -> ModuleType:
     """The source ``name`` if it declares ``capability``; else ``ValueError`` in one line naming
-    what needs it (``needed_by``, e.g. ``"task=control"``), the capability and the source."""
+    what needs it (``needed_by``, e.g. ``"task=control"``), the capability and the source (and,
+    given its config ``cfg``, what its data lack, if the source says: ``why_missing``)."""
     if not provides(name, capability):
-        have = sorted(get_source(name).capabilities) or ["none"]
+        source = get_source(name)
+        have = sorted(source.capabilities) or ["none"]
+        why = getattr(source, "why_missing", None)  # optional in the interface (module docstring)
+        detail = f": {why(cfg, capability)}" if why is not None and cfg is not None else ""
         raise ValueError(f"{needed_by} needs {CAPABILITIES[capability]} (capability {capability!r}), which "
-                         f"solver={name} does not provide (it provides: {', '.join(have)})")
+                         f"solver={name} does not provide (it provides: {', '.join(have)}){detail}")
     return get_source(name)
 
 

@@ -53,7 +53,7 @@ def check(cfg: RunConfig, plan: Plan) -> int:
         raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
                          "or control=lqr_cp")
     ident_mod.plan_horizons(plan.n_snap, plan.order, 2, cfg.ident)  # (6.1) from two inputs (s, u): the horizon rules
-    source = require(cfg.solver.name, "actuator", "task=control")
+    source = require(cfg.solver.name, "actuator", "task=control", cfg.solver)
     if c.window is not None:
         lo, hi = source.snapshot_x_range(cfg.solver)
         if not lo <= c.window[0] < c.window[1] <= hi:
