@@ -10,7 +10,10 @@ Rows (each timed on this machine, single BLAS thread):
   snapshots of the basis gathered from the memmap, ``compute_pod`` (k = 90, 100 kept), and the
   projection of all 9,000 learning snapshots (Eq. 4.2a);
 * ``pod zarr``: the same from the zarr dataset read by ``open_zarr`` (every chunk decompressed
-  into memory, then the same numerics);
+  by Blosc straight into its rows of the record in memory, ``open_format.read_snapshots``, then
+  the same numerics);
+* ``pod zarr (zarr reader)``: the same with the record read through zarr's own pipeline
+  (``zarr.open_array(...)[:]``: what the reader did before, and does for layouts it does not know);
 * ``pod zarr (streamed)``: the basis snapshots read by orthogonal selection and the projection
   done one decompressed chunk at a time (what a reader that never holds the record would do).
 
@@ -100,7 +103,8 @@ def main() -> None:
     size = sum(f.stat().st_size for f in (out / "learn.zarr").rglob("*") if f.is_file())
     rows.append(("import store -> zarr", c.wall, c.cpu, f"{size / 1e9:.2f} GB on disk ({size / nbytes:.2f} of raw), "
                                                         f"content id {rec.content_id[:12]}"))
-    times: dict[str, list[tuple[float, float]]] = {"pod memmap": [], "pod zarr": [], "pod zarr (streamed)": []}
+    times: dict[str, list[tuple[float, float]]] = {"pod memmap": [], "pod zarr": [], "pod zarr (zarr reader)": [],
+                                                    "pod zarr (streamed)": []}
     for _ in range(2):
         with Clock() as c:
             Y_ref = pod_stage(ds.snapshot_data, ds.weights)
@@ -112,17 +116,25 @@ def main() -> None:
         assert np.array_equal(Y, Y_ref), "POD from zarr differs from POD from the memmap"
         del zds
         with Clock() as c:
+            arr = zarr.open_array(out / "learn.zarr" / BULK, mode="r")[:]
+            Y = pod_stage(arr.reshape(arr.shape[0], -1), ds.weights)
+        times["pod zarr (zarr reader)"].append((c.wall, c.cpu))
+        assert np.array_equal(Y, Y_ref), "POD through zarr's reader differs from POD from the memmap"
+        del arr
+        with Clock() as c:
             Y = pod_zarr_streamed(out / "learn.zarr", ds.weights)
         times["pod zarr (streamed)"].append((c.wall, c.cpu))
         assert np.allclose(Y, Y_ref, rtol=1e-6, atol=1e-6 * np.abs(Y_ref).max())
     base = min(cpu for _, cpu in times["pod memmap"])
+    base_wall = min(w for w, _ in times["pod memmap"])
     for name, ts in times.items():
         best = min(ts, key=lambda x: x[1])
         rows.append((name, best[0], best[1], f"runs (wall/cpu) {', '.join(f'{w:.1f}/{c:.1f}' for w, c in ts)} s; "
-                                             f"cpu / memmap cpu = {best[1] / base:.2f}"))
-    print(f"\n{'row':<24} {'wall s':>8} {'cpu s':>8}  notes")
+                                             f"cpu / memmap cpu = {best[1] / base:.2f}, best wall / memmap wall = "
+                                             f"{min(w for w, _ in ts) / base_wall:.2f}"))
+    print(f"\n{'row':<26} {'wall s':>8} {'cpu s':>8}  notes")
     for name, wall, cpu, note in rows:
-        print(f"{name:<24} {wall:8.1f} {cpu:8.1f}  {note}")
+        print(f"{name:<26} {wall:8.1f} {cpu:8.1f}  {note}")
     print(f"load average at end: {os.getloadavg()[0]:.1f}")
     if not args.keep:
         shutil.rmtree(out, ignore_errors=True)

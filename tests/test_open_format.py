@@ -103,6 +103,24 @@ def test_verify_checks_zarr_datasets_in_full(gl, tmp_path, capsys):
     assert chunk.exists()  # a user's dataset is never removed: no run rebuilds it
 
 
+def test_snapshot_reader_gives_zarrs_values_on_any_range(gl, tmp_path, monkeypatch):
+    """The direct Blosc reader returns what zarr reads, bit for bit: whole, partial and padded last chunks."""
+    import zarr
+
+    from dynobs.data import open_format as fmt
+
+    _, learn, _, _ = gl
+    monkeypatch.setattr(fmt, "CHUNK_BYTES", 4 * learn.grid.n_space * 7)  # 7 snapshots a chunk
+    export_zarr(learn, tmp_path / "a.zarr")
+    arr = zarr.open_array(tmp_path / "a.zarr" / "snapshots", mode="r")
+    assert arr.chunks[0] == 7 and learn.n_time % 7 != 0  # the last chunk is padded
+    n = learn.n_time
+    for i0, i1 in ((0, n), (0, 7), (3, 5), (5, 30), (n - 9, n), (n - 1, n)):
+        got = fmt.read_snapshots(tmp_path / "a.zarr", i0, i1)
+        assert got.dtype == np.float32 and np.array_equal(got, arr[i0:i1].reshape(i1 - i0, -1))
+        assert np.array_equal(got, np.asarray(learn.snapshot_data[i0:i1], dtype=np.float32))
+
+
 def test_interrupted_write_leaves_nothing(gl, tmp_path):
     _, learn, _, _ = gl
 

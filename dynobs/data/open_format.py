@@ -39,6 +39,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 import zarr
+from numcodecs import blosc
 from zarr.codecs import BloscCodec
 
 from .cache import write_json_atomic
@@ -341,11 +343,54 @@ def sensor_names(xds: xr.Dataset) -> list[str]:
     return [str(n) for n in xds["sensor"].values]
 
 
+def _written_layout(meta: Mapping[str, Any]) -> bool:
+    """Whether the bulk array is laid out as :func:`write_zarr` writes it: float32, regular chunks along
+    time only, default ``/`` chunk keys, the ``bytes`` (little-endian) then one ``blosc`` codec."""
+    try:
+        codecs = meta["codecs"]
+        grid = meta["chunk_grid"]
+        return (meta["data_type"] == "float32" and grid["name"] == "regular"
+                and list(grid["configuration"]["chunk_shape"][1:]) == list(meta["shape"][1:])
+                and meta["chunk_key_encoding"] == {"name": "default", "configuration": {"separator": "/"}}
+                and len(codecs) == 2 and codecs[0] == {"name": "bytes", "configuration": {"endian": "little"}}
+                and codecs[1]["name"] == "blosc" and not meta.get("storage_transformers"))
+    except (KeyError, TypeError, IndexError):
+        return False
+
+
 def read_snapshots(path: Path | str, i0: int = 0, i1: int | None = None) -> np.ndarray:
-    """Snapshots ``i0 .. i1-1`` as a float32 ``(n, n_space)`` array (decompressed chunk by chunk)."""
-    arr = zarr.open_array(Path(path) / BULK, mode="r", zarr_format=3)
-    block = arr[i0:i1]
-    return block.reshape((block.shape[0], -1))
+    """Snapshots ``i0 .. i1-1`` as a float32 ``(n, n_space)`` array (decompressed chunk by chunk).
+
+    On the layout :func:`write_zarr` writes (:func:`_written_layout`) each chunk file is
+    decompressed by Blosc straight into its rows of the result (zarr's own pipeline costs
+    about twice the decompression: ``benchmarks/bench_dataset.py``); any other layout is read
+    through zarr.
+    """
+    path = Path(path)
+    meta = json.loads((path / BULK / "zarr.json").read_text(encoding="utf-8"))
+    shape = [int(n) for n in meta["shape"]]
+    i1 = shape[0] if i1 is None else int(i1)
+    if not _written_layout(meta) or sys.byteorder != "little":
+        block = zarr.open_array(path / BULK, mode="r", zarr_format=3)[i0:i1]
+        return block.reshape((block.shape[0], -1))
+    ct = int(meta["chunk_grid"]["configuration"]["chunk_shape"][0])
+    n_space = int(np.prod(shape[1:]))
+    out = np.empty((i1 - i0, n_space), dtype=np.float32)
+    tail = "/".join("0" * (len(shape) - 1))
+    for c in range(i0 // ct, -(-i1 // ct)):
+        a = c * ct  # the chunk's first sample; zarr writes whole chunks, the last one padded
+        lo, hi = max(a, i0), min(a + ct, i1)
+        try:
+            raw = (path / BULK / "c" / str(c) / tail).read_bytes()
+        except FileNotFoundError:  # a chunk never written holds the fill value
+            out[lo - i0 : hi - i0] = float(meta.get("fill_value") or 0.0)
+            continue
+        if (lo, hi) == (a, a + ct):
+            blosc.decompress(raw, out[lo - i0 : hi - i0])
+        else:
+            block = np.frombuffer(blosc.decompress(raw), dtype=np.float32).reshape(ct, n_space)
+            out[lo - i0 : hi - i0] = block[lo - a : hi - a]
+    return out
 
 
 def open_zarr(path: Path | str, *, sensor: str | None = None, cp: str | None = None, i0: int = 0,
