@@ -139,13 +139,15 @@ class POD:
 def check_inputs(weights: np.ndarray, n_space: int, m: int, k: int) -> np.ndarray:
     """The quadrature weights as floats, checked against ``n_space`` points, and ``k`` against ``m`` snapshots.
 
-    Raises ``ValueError`` for weights of the wrong shape or not positive, or k outside [1, m].
+    Raises ``ValueError`` for weights of the wrong shape, negative, non-finite or all zero, or k
+    outside [1, m]. A zero weight leaves a point out of the inner product (a masked PIV vector).
     """
     weights = np.asarray(weights, dtype=float)
     if weights.shape != (n_space,):
         raise ValueError(f"weights have shape {weights.shape}, expected ({n_space},)")
-    if np.any(weights <= 0):
-        raise ValueError("POD quadrature weights must be positive")
+    if not np.all(np.isfinite(weights)) or np.any(weights < 0) or not np.any(weights > 0):
+        raise ValueError("POD quadrature weights must be finite and >= 0 (0: a point left out, e.g. a masked "
+                         "vector), some of them positive")
     if not 1 <= k <= m:
         raise ValueError(f"pod.k={k} must lie in [1, {m}] (the number of snapshots pod.n_snap_pod)")
     return weights
@@ -167,7 +169,7 @@ def compute_pod(
     X : ndarray, shape (n_space, m)
         Snapshots as columns (a transposed memmap is fine; read in row chunks).
     weights : ndarray, shape (n_space,)
-        Quadrature weights of the energy inner product (all > 0).
+        Quadrature weights of the energy inner product (>= 0; 0 leaves a point out).
     k : int
         Number of modes returned; 1 <= k <= m.
     chunk : int
@@ -184,7 +186,7 @@ def compute_pod(
     Raises
     ------
     ValueError
-        If shapes disagree, weights are not positive, or k is out of range.
+        If shapes disagree, weights are negative or all zero, or k is out of range.
     """
     n_space, m = X.shape
     weights = check_inputs(weights, n_space, m, k)

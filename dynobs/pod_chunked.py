@@ -375,7 +375,8 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
                          f"{lam[k - 1]:.3g} against {lam[0]:.3g} for the first); lower pod.k")
     R = U[:, :k] / np.sqrt(m * lam[:k])
     for c in _slices(n_space, 8192):  # Phi = W^{-1/2} P R, in place in the first k columns of P
-        P[c, :k] = (P[c] @ R) / sw[c, None]
+        PR = P[c] @ R
+        P[c, :k] = np.divide(PR, sw[c, None], out=np.zeros_like(PR), where=sw[c, None] > 0)  # 0: a point left out
     return POD(fix_signs(P[:, :k]), lam, weights, total_energy=float(trace))
 
 

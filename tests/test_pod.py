@@ -68,3 +68,19 @@ def test_errors_name_the_key():
         compute_pod(X, w, 10)
     with pytest.raises(ValueError, match="positive"):
         compute_pod(X, -w, 2)
+    with pytest.raises(ValueError, match="positive"):
+        compute_pod(X, 0 * w, 2)
+
+
+def test_zero_weights_leave_points_out():
+    """Points of zero weight (masked vectors, stored as 0) change nothing: the modes elsewhere are those
+    of the record without them, and they are 0 on the masked points."""
+    X, w = travelling_wave()
+    masked = np.zeros(X.shape[0], dtype=bool)
+    masked[10:25] = True
+    Xm, wm = X.copy(), w.copy()
+    Xm[masked], wm[masked] = 0.0, 0.0
+    a = compute_pod(Xm, wm, 2)
+    b = compute_pod(X[~masked], w[~masked], 2)
+    np.testing.assert_allclose(a.modes[~masked], b.modes, atol=1e-12)
+    assert np.all(a.modes[masked] == 0) and np.allclose(a.eigenvalues[:2], b.eigenvalues[:2], rtol=1e-12)

@@ -185,3 +185,22 @@ def test_ginzburg_landau_run_is_the_same_through_the_dask_path(compose_cfg, tmp_
         assert m["pod_peak_rss_mb"] > 0
     assert fit["dask"] == pytest.approx(fit["memory"], rel=1e-10)
     assert m["pod_rand_eig_rel_err_max"] < 1e-6 and m["pod_method"] == "randomized"
+
+
+def test_zero_weights_leave_points_out_of_every_method():
+    """Masked points (0 in every snapshot, weight 0): chunked and randomised POD give the exact modes, 0 there."""
+    X, w, _ = wave_field(m=60)
+    k = 2 * R
+    X, w = X.copy(), w.copy()
+    masked = np.zeros(w.size, dtype=bool)
+    masked[5:17] = True
+    w[masked] = 0.0
+    if X.shape[1] == w.size:  # (n_time, n_space)
+        X[:, masked] = 0.0
+    else:
+        X[masked] = 0.0
+    exact = compute_pod_chunked(X, w, k)
+    rnd = randomized_pod(X, w, k, rng=np.random.default_rng(1), oversampling=4, power_iterations=0, block=50)
+    for pod in (exact, rnd):
+        assert np.all(np.isfinite(pod.modes)) and np.all(pod.modes[masked] == 0)
+    np.testing.assert_allclose(rnd.modes, exact.modes, atol=1e-8)
