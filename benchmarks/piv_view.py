@@ -19,7 +19,7 @@ of the noisy testing view (what the experiment can measure) and against the nois
 projected on the same POD basis (the flow's).
 
     nice -n 10 python benchmarks/piv_view.py [--cache /work/cache] [--out outputs/bench]
-        [--levels 0,0.02,0.05,0.1,0.2]
+        [--levels 0,0.02,0.05,0.1,0.2,0.5,1]
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cache", type=Path, default=Path("/work/cache"))
     ap.add_argument("--out", type=Path, default=Path("outputs/bench"))
-    ap.add_argument("--levels", default="0,0.02,0.05,0.1,0.2")
+    ap.add_argument("--levels", default="0,0.02,0.05,0.1,0.2,0.5,1")
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args()
     levels = [float(v) for v in args.levels.split(",")]

@@ -180,6 +180,31 @@ def test_export_to_a_format_and_import_gives_the_native_fit(gl, fmt, tmp_path):
     assert m["fit_energy"] == pytest.approx(fit, abs=1e-10)
 
 
+def test_masked_vectors_get_zero_weight_and_the_observer_runs(gl, tmp_path):
+    """NaN at some points of every snapshot (masked PIV vectors): imported as 0 with zero weight, reported,
+    and the whole pipeline (POD, identification, validation) runs on what is left."""
+    root, learn, test, fit = gl
+    masked = [3, 4]  # grid points near the input sensor's end of the window
+    lines = []
+    for name, ds in (("learn", learn), ("test", test)):
+        f = ds.grid.to_fields(np.asarray(ds.snapshots, dtype=float))  # (2, nx, n_time)
+        f[:, masked] = np.nan
+        xr.Dataset({"ur": (("x", "t"), f[0]), "ui": (("x", "t"), f[1]), "s": (("t",), ds.s),
+                    "cp": (("t",), ds.sensors["cp"])},
+                   coords={"x": ds.grid.coords["x"], "t": ds.t}).to_netcdf(tmp_path / f"{name}.nc")
+        roles = Roles(components=["ur", "ui"], time="t", grid=["x"],
+                      sensors={"s": Sensor(var="s", x=-7.0), "cp": Sensor(var="cp", x=12.0)},
+                      input_sensor="s", downstream_sensor="cp")
+        import_file(tmp_path / f"{name}.nc", tmp_path / f"{name}.zarr", roles, report=lines.append)
+    assert len(lines) == 2 and all("4 of 48 points hold NaN" in line and "zero weight" in line for line in lines)
+    ds = open_zarr(tmp_path / "learn.zarr")
+    w = ds.grid.to_fields(ds.weights)
+    assert np.all(w[:, masked] == 0) and np.all(np.delete(w, masked, axis=1) > 0)
+    assert np.all(ds.grid.to_fields(np.asarray(ds.snapshot_data).T)[:, masked] == 0)
+    m = _file_run(root, tmp_path / "learn.zarr", tmp_path / "test.zarr")
+    assert m["status"] == "ok" and np.isfinite(m["fit_energy"])
+
+
 def test_one_record_split_in_two(gl):
     """Learning and testing as two parts of one record: the run reads each part from t = 0."""
     root, learn, _, _ = gl
