@@ -68,6 +68,8 @@ def _missing_option(exc: Any) -> str | None:
 def _first_line(exc: BaseException) -> str:
     lines = str(exc).strip().splitlines()
     line = lines[0] if lines else type(exc).__name__
+    if line.endswith(":") and len(lines) > 1:  # "... raised while composing config:" then what was raised
+        line = f"{line} {lines[1].strip()}"
     cause = str(exc.__cause__).strip().splitlines() if exc.__cause__ is not None else []
     if cause and cause[0] not in line:
         line = f"{line.rstrip('.')}: {cause[0]}"

@@ -32,6 +32,7 @@ def cli(args, cwd, env=None, timeout=120):
     (["-m", "sweep=fig10_k"], ["config error:", "+sweep=fig10_k"]),
     (["+sweep=fig10_k"], ["config error:", "add -m"]),
     (["pod.k=-3", *GL], ["config error: pod.k=-3 must be >= 1"]),
+    (["experiment=compare_gl", "source=file"], ["config error: In 'source/file'", "Key 'path' not in"]),
 ])
 def test_console_errors_are_one_line_with_what_to_type(tmp_path, args, expect):
     r = cli([*args, f"hydra.run.dir={tmp_path / 'run'}", f"tracking.results_table={tmp_path / 'results'}"],
