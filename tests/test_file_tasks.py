@@ -62,7 +62,7 @@ def test_comparison_on_a_file_with_lse_from_any_of_its_sensors(files):
 
 @pytest.mark.parametrize("estimator, capability", [("galerkin_kalman", "full_state"), ("true_kalman", "true_system")])
 def test_estimators_that_need_the_flows_operator_are_refused_on_a_file(files, estimator, capability):
-    with pytest.raises(ConfigError, match=rf"capability '{capability}'.*solver=file does not provide"):
+    with pytest.raises(ConfigError, match=rf"'{capability}'.*solver=file does not provide.*sensor signals only"):
         prepare(compose(_file(files, "task=compare", f"+estimator=[observer,{estimator}]")))
 
 

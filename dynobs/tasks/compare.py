@@ -127,7 +127,7 @@ def check(cfg: RunConfig, plan: Plan) -> None:
         e.validate(key, k)
         _check_layout(e.layout, e.sensors, available, f"{key}.layout", cfg.solver.name)
         if e.kind in NEEDS:
-            require(cfg.solver.name, NEEDS[e.kind], f"{key}.kind={e.kind}")
+            require(cfg.solver.name, NEEDS[e.kind], f"{key}.kind={e.kind}", cfg.solver)
     t_end = (plan.n_test - 1) * plan.dt
     for t in c.field_at:
         if not (math.isfinite(t) and plan.val_i0 * plan.dt <= t <= t_end):
