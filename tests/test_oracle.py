@@ -2,6 +2,7 @@
 identified observer against both; sensor noise; a diverged observer is reported as such."""
 
 import dataclasses
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -163,6 +164,7 @@ def test_an_oracle_that_cannot_be_computed_does_not_fail_the_run(compose_cfg, gl
 
     monkeypatch.setattr(oracle, "wiener_predictor", fails)
     cfg = OmegaConf.to_object(compose_cfg(["solver=ginzburg_landau", f"data.cache_dir={gl_cache}", "progress=false"]))
+    shutil.rmtree(gl_cache / "oracle", ignore_errors=True)  # an oracle another test cached is not computed again
     m = T_obs.run(cfg, make_plan(cfg)).metrics
     assert m["status"] == "ok" and np.isfinite(m["fit_energy"])
     assert "fit_energy_oracle" not in m and "has not decayed" in m["oracle_error"]
