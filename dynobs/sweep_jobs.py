@@ -21,6 +21,7 @@ import ctypes
 import itertools
 import json
 import os
+import runpy
 import signal
 import subprocess
 import sys
@@ -187,9 +188,7 @@ def _run_forked(args: list[str], *, cwd: str | Path | None, job: str) -> int:
 
             GlobalHydra.instance().clear()  # the worker's Hydra is not the job's
             sys.argv = ["dynobs.run", *args]
-            from .run import main
-
-            main()
+            runpy.run_module("dynobs.run", run_name="__main__", alter_sys=True)  # as python -m dynobs.run
             code = 0
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
