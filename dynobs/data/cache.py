@@ -153,37 +153,8 @@ def cached_entry(
         If the entry must be built but its directory cannot be written, or writing it fails.
     """
     path = Path(path)
-    rec, problem, _ = _open_sound(path, kind, accept)
-    if rec is not None:
-        return rec  # no lock needed to read a sound entry
-    why_not = _writable(path.parent)
-    if why_not is not None:
-        if problem is not None:
-            raise CacheUnusable(
-                f"{what} {path} is not usable ({problem}) and cannot be rebuilt: {path.parent} is not "
-                f"a writable directory ({why_not}); make it writable and rerun (it is rebuilt automatically), "
-                f"or set {key} to a writable directory")
-        raise CacheUnusable(f"{what} {path} is not in the cache and cannot be made: {path.parent} is not "
-                            f"a writable directory ({why_not}); set {key} to a writable directory")
-    with _build_lock(path, what):
-        rec, problem, damaged = _open_sound(path, kind, accept)  # another process may have built it meanwhile
-        if rec is not None:
-            return rec
-        if damaged and path.exists():
-            log.warning("%s %s is damaged or incomplete (%s); rebuilding it", what, path, problem)
-            discard(path)
-        elif path.exists():  # sound but short: replaced when the new one is published
-            log.info("%s %s %s; rebuilding it", what, path, problem)
-        try:
-            build(path)
-        except OSError as exc:  # a full disk, a quota, permissions inside the cache
-            _remove(path.with_name(path.name + ".partial"))  # what was written of it is of no use
-            raise CacheUnusable(f"building {what} {path} failed: {exc}; free space there or set {key} to "
-                                "another directory") from exc
-        rec = check_entry(path, kind)
-        if rec is None:
-            raise RuntimeError(f"building {what} left nothing at {path}")
-    return rec
+    return cached_entries({"entry": path}, "entry", lambda names: build(path), kind=kind, what={"entry": what},
+                          key=key, lock=path, accept=accept)
 
 
 def cached_entries(
@@ -195,41 +166,47 @@ def cached_entries(
     what: Mapping[str, str],
     key: str = "data.cache_dir",
     lock: Path | str,
+    accept: Callable[[Record], str | None] | None = None,
 ) -> Record:
     """The sound entry ``paths[want]``; entries that one computation makes together are built together.
 
-    If ``paths[want]`` must be built, every entry of ``paths`` that is absent or damaged is
-    built with it, by one call ``build(names)`` (the missing names, in the order of
-    ``paths``; it leaves each sealed at its path, usually through :func:`publish`), under
-    one lock ``<lock>.lock`` that every builder of these entries takes. Checks, warnings
-    and errors are those of :func:`cached_entry`.
+    If ``paths[want]`` must be built, every entry of ``paths`` that is absent, damaged or not
+    accepted is built with it, by one call ``build(names)`` (the names to build, in the order
+    of ``paths``; it leaves each sealed at its path, usually through :func:`publish`), under
+    one lock ``<lock>.lock`` that every builder of these entries takes. A single entry is
+    :func:`cached_entry`, with the same checks, warnings and errors.
     """
     path = Path(paths[want])
-    rec, problem, _ = _open_sound(path, kind, None)
+    rec, problem, _ = _open_sound(path, kind, accept)
     if rec is not None:
         return rec  # no lock needed to read a sound entry
     why_not = _writable(path.parent)
     if why_not is not None:
-        state = (f"is not usable ({problem}) and cannot be rebuilt" if problem
-                 else "is not in the cache and cannot be made")
-        raise CacheUnusable(f"{what[want]} {path} {state}: {path.parent} is not a writable directory ({why_not}); "
-                            f"set {key} to a writable directory")
+        if problem is not None:
+            raise CacheUnusable(
+                f"{what[want]} {path} is not usable ({problem}) and cannot be rebuilt: {path.parent} is not "
+                f"a writable directory ({why_not}); make it writable and rerun (it is rebuilt automatically), "
+                f"or set {key} to a writable directory")
+        raise CacheUnusable(f"{what[want]} {path} is not in the cache and cannot be made: {path.parent} is not "
+                            f"a writable directory ({why_not}); set {key} to a writable directory")
     with _build_lock(Path(lock), what[want]):
         names = []
         for name, p in paths.items():
             p = Path(p)
-            rec, problem, damaged = _open_sound(p, kind, None)  # another process may have built it meanwhile
+            rec, problem, damaged = _open_sound(p, kind, accept)  # another process may have built it meanwhile
             if rec is not None:
                 continue
             if damaged and p.exists():
                 log.warning("%s %s is damaged or incomplete (%s); rebuilding it", what[name], p, problem)
                 discard(p)
+            elif p.exists():  # sound but short: replaced when the new one is published
+                log.info("%s %s %s; rebuilding it", what[name], p, problem)
             names.append(name)
         if want in names:
             try:
                 build(names)
             except OSError as exc:  # a full disk, a quota, permissions inside the cache
-                for name in names:
+                for name in names:  # what was written of them is of no use
                     _remove(Path(paths[name]).with_name(Path(paths[name]).name + ".partial"))
                 raise CacheUnusable(f"building {what[want]} {path} failed: {exc}; free space there or set {key} "
                                     "to another directory") from exc
