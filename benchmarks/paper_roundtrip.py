@@ -16,7 +16,7 @@ out: it needs the flow's noise responses, which a file does not have) run native
 Prints each FIT_E, its difference from the native one (the target is 1e-10), and the export,
 import and run times with the load average.
 
-    nice -n 10 python benchmarks/paper_roundtrip.py [--cache /work/cache] [--out outputs/bench]
+    nice -n 10 python benchmarks/paper_roundtrip.py [--cache outputs/cache] [--out outputs/bench]
         [--formats zarr,netcdf,hdf5]
 """
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import platform
 import shutil
 import time
 from pathlib import Path
@@ -37,19 +36,18 @@ import dask.array  # noqa: E402
 import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
 
 from dynobs import observer as obs  # noqa: E402
 from dynobs import stages as P  # noqa: E402
 from dynobs import validation as val  # noqa: E402
-from dynobs.config import make_plan, register_configs  # noqa: E402
+from dynobs.config import make_plan  # noqa: E402
 from dynobs.data.importers import import_file  # noqa: E402
 from dynobs.data.importers.roles import Roles, Sensor  # noqa: E402
 from dynobs.data.open_format import export_zarr  # noqa: E402
 from dynobs.solver import file as file_source  # noqa: E402
 
-CONF = Path(__file__).resolve().parent.parent / "conf"
+from _paper_data import paper_config, scratch_cache  # noqa: E402
+
 
 
 def fit(cfg, cache: Path) -> float:
@@ -122,22 +120,14 @@ def _clock(what: str):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cache", type=Path, default=Path("/work/cache"))
+    ap.add_argument("--cache", type=Path, default=Path("outputs/cache"),
+                    help="a cache holding the paper-grid datasets (python -m dynobs.run fills outputs/cache)")
     ap.add_argument("--out", type=Path, default=Path("outputs/bench"))
     ap.add_argument("--formats", default="zarr,netcdf,hdf5", help="comma-separated: zarr, netcdf, hdf5")
     args = ap.parse_args()
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     out = (args.out / "paper_roundtrip").resolve()
-    shutil.rmtree(out, ignore_errors=True)
-    (out / "cache" / "datasets").mkdir(parents=True)
-    for d in (args.cache / "datasets").iterdir():
-        if d.is_dir() and d.name.startswith(("blasius-learn-", "blasius-test-")):
-            (out / "cache" / "datasets" / d.name).symlink_to(d.resolve())
-    print(f"machine: {platform.node()}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}", flush=True)
-    register_configs()
-    with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-        dcfg = compose(config_name="config", overrides=[f"data.cache_dir={out / 'cache'}", "progress=false"])
-    cfg = OmegaConf.to_object(dcfg)
+    cfg = paper_config(scratch_cache(args.cache, out))
     t = time.perf_counter()
     fit_native, learn, test = fit(cfg, out / "cache")
     print(f"native: FIT_E = {fit_native:.12f} ({time.perf_counter() - t:.0f} s)", flush=True)

@@ -18,7 +18,7 @@ wall sensor s (x = 200) and c_p as they are. Two FIT_E (Eq. 4.9) per level: agai
 of the noisy testing view (what the experiment can measure) and against the noise-free view
 projected on the same POD basis (the flow's).
 
-    nice -n 10 python benchmarks/piv_view.py [--cache /work/cache] [--out outputs/bench]
+    nice -n 10 python benchmarks/piv_view.py [--cache outputs/cache] [--out outputs/bench]
         [--levels 0,0.02,0.05,0.1,0.2,0.5,1]
 """
 
@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import platform
 import shutil
 import time
 from pathlib import Path
@@ -37,19 +36,18 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
 
 from dynobs import observer as obs  # noqa: E402
 from dynobs import pod as pod_mod  # noqa: E402
 from dynobs import stages as P  # noqa: E402
 from dynobs import validation as val  # noqa: E402
-from dynobs.config import make_plan, register_configs  # noqa: E402
+from dynobs.config import make_plan  # noqa: E402
 from dynobs.data.importers import import_file  # noqa: E402
 from dynobs.data.importers.roles import Roles, Sensor  # noqa: E402
 from dynobs.solver import file as file_source  # noqa: E402
 
-CONF = Path(__file__).resolve().parent.parent / "conf"
+from _paper_data import paper_config, scratch_cache  # noqa: E402
+
 WIN = 4  #: grid points per interrogation window along y and x
 MASK_X = (600.0, 650.0)  #: streamwise extent of the masked patch
 MASK_NY = 2  #: windows nearest the wall in the masked patch
@@ -106,23 +104,15 @@ def fits(cfg, cache: Path, clean_test: np.ndarray) -> tuple[float, float, int]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cache", type=Path, default=Path("/work/cache"))
+    ap.add_argument("--cache", type=Path, default=Path("outputs/cache"),
+                    help="a cache holding the paper-grid datasets (python -m dynobs.run fills outputs/cache)")
     ap.add_argument("--out", type=Path, default=Path("outputs/bench"))
     ap.add_argument("--levels", default="0,0.02,0.05,0.1,0.2,0.5,1")
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args()
     levels = [float(v) for v in args.levels.split(",")]
     out = (args.out / "piv_view").resolve()
-    shutil.rmtree(out, ignore_errors=True)
-    (out / "cache" / "datasets").mkdir(parents=True)
-    for d in (args.cache / "datasets").iterdir():
-        if d.is_dir() and d.name.startswith(("blasius-learn-", "blasius-test-")):
-            (out / "cache" / "datasets" / d.name).symlink_to(d.resolve())
-    print(f"machine: {platform.node()}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}", flush=True)
-    register_configs()
-    with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-        dcfg = compose(config_name="config", overrides=[f"data.cache_dir={out / 'cache'}", "progress=false"])
-    cfg = OmegaConf.to_object(dcfg)
+    cfg = paper_config(scratch_cache(args.cache, out))
     plan = make_plan(cfg)
     t0 = time.perf_counter()
     learn, test = P.get_datasets(cfg, plan, out / "cache")
