@@ -6,8 +6,11 @@ The method of snapshots (Sirovich 1987) with explicit quadrature weights:
 Algorithm (``compute_pod``):
 
 1. K = X^T W X / m, the m x m correlation matrix of the m snapshots
-   (accumulated over chunks of grid points, so X may be a memmap larger than
-   memory; float64 accumulation);
+   (float64, so X may be a float32 memmap larger than memory): over each block of
+   ``block`` grid points a partial sum by BLAS syrk over chunks of ``chunk``
+   points, the partial sums then added in block order. The chunked and dask
+   paths (:mod:`dynobs.pod_chunked`) add in the same order, so that with the same
+   ``block`` and ``chunk`` all paths give the same K to the last bit;
 2. K v_i = lambda_i v_i, eigenvalues sorted in decreasing order;
 3. Phi_i = X v_i / sqrt(m lambda_i), so that <Phi_i, Phi_j> = delta_ij;
 4. signs fixed so that the entry of largest magnitude of each mode is
@@ -157,6 +160,7 @@ def compute_pod(
     k: int,
     *,
     chunk: int = 8192,
+    block: int = 65536,
     n_keep: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> POD:
@@ -171,7 +175,9 @@ def compute_pod(
     k : int
         Number of modes returned; 1 <= k <= m.
     chunk : int
-        Rows of ``X`` per chunk.
+        Rows of ``X`` per syrk (and per product of the modes).
+    block : int
+        Rows of ``X`` per partial sum of K (``pod.block``: a dask task's rows).
     n_keep : int, optional
         Return up to ``n_keep`` >= k modes, as many as are numerically
         non-zero (so that a cache can serve later requests for larger k).
@@ -188,22 +194,39 @@ def compute_pod(
     """
     n_space, m = X.shape
     weights = check_inputs(weights, n_space, m, k)
+    if block < 1 or chunk < 1:
+        raise ValueError(f"pod.block={block} and pod.chunk={chunk} must be >= 1")
     sw = np.sqrt(weights)
     K = np.zeros((m, m))
-    for i in range(0, n_space, chunk):
-        Xc = np.asarray(X[i : i + chunk], dtype=np.float64) * sw[i : i + chunk, None]
-        # K += Xc^T Xc, upper triangle only (BLAS syrk)
-        K = sla.blas.dsyrk(1.0, Xc, beta=1.0, c=K, trans=1, lower=0, overwrite_c=1)
-        if progress is not None:
-            progress(min(chunk, n_space - i))
+    for b0, b1 in _bounds(n_space, block):
+        Kb = np.zeros((m, m))  # the block's partial sum, as one dask task forms it
+        for i, j in _bounds(b1 - b0, chunk, b0):
+            Xc = np.asarray(X[i:j], dtype=np.float64) * sw[i:j, None]
+            # Kb += Xc^T Xc, upper triangle only (BLAS syrk)
+            Kb = sla.blas.dsyrk(1.0, Xc, beta=1.0, c=Kb, trans=1, lower=0, overwrite_c=1)
+            if progress is not None:
+                progress(j - i)
+        K += Kb
     K = np.triu(K) + np.triu(K, 1).T
     K /= m
     lam, T = modes_from_gram(K, k, n_keep)
     k = T.shape[1]
     Phi = np.empty((n_space, k))
-    for i in range(0, n_space, chunk):
-        Phi[i : i + chunk] = np.asarray(X[i : i + chunk], dtype=np.float64) @ T
+    for b0, b1 in _bounds(n_space, block):
+        for i, j in _bounds(b1 - b0, chunk, b0):
+            Phi[i:j] = np.asarray(X[i:j], dtype=np.float64) @ T
     return POD(fix_signs(Phi), lam, weights)
+
+
+def _bounds(n: int, step: int, start: int = 0) -> list[tuple[int, int]]:
+    """(i, j) bounds of ``step``-long pieces of [start, start + n)."""
+    return [(start + i, start + min(i + step, n)) for i in range(0, n, step)]
+
+
+def projection_step(n_space: int) -> int:
+    """Snapshots per product in the projection (~128 MB of float64 of them): the in-memory and
+    the chunked projection use the same, so that their coefficients agree to the last bit."""
+    return max(1, 2**24 // n_space)
 
 
 def modes_from_gram(K: np.ndarray, k: int, n_keep: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -260,7 +283,7 @@ def project(pod: POD, V: np.ndarray) -> np.ndarray:
     if V.ndim == 1:
         return WPhi.T @ np.asarray(V, dtype=float)
     Y = np.empty((pod.k, V.shape[1]))
-    step = max(1, 2**24 // V.shape[0])  # ~128 MB of float64 per chunk
+    step = projection_step(V.shape[0])
     for j in range(0, V.shape[1], step):  # column chunks: contiguous for time-major storage
         Y[:, j : j + step] = WPhi.T @ np.asarray(V[:, j : j + step], dtype=np.float64)
     return Y

@@ -12,7 +12,8 @@ the memory: ``2 * n_workers`` blocks in flight.
 Exact POD (:func:`compute_pod_chunked`), the algorithm of :func:`dynobs.pod.compute_pod`:
 
 1. K = X^T W X / m accumulated block by block in space (each task: dsyrk over chunks of
-   ``chunk`` grid points, float64, as the in-memory path), the partial sums added;
+   ``chunk`` grid points, float64), the partial sums added in block order: the
+   operations of the in-memory path in its order, so K is the same to the last bit;
 2. eigenpairs of K and signs exactly as :func:`dynobs.pod.modes_from_gram` and
    :func:`dynobs.pod.fix_signs`;
 3. Phi = X T, block by block in space.
@@ -46,7 +47,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from .pod import POD, check_inputs, fix_signs, modes_from_gram
+from .pod import POD, check_inputs, fix_signs, modes_from_gram, projection_step
 
 log = logging.getLogger(__name__)
 
@@ -233,7 +234,7 @@ def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int) -> np.ndarray:
     return P
 
 
-def project_task(B: Any, WPhi: np.ndarray, rows: int = 64) -> np.ndarray:
+def project_task(B: Any, WPhi: np.ndarray, rows: int) -> np.ndarray:
     """Coefficients of the block's snapshots, (W Phi)^T B^T, shape (k, t), ``rows`` snapshots at a time."""
     B = _read(B)
     Y = np.empty((WPhi.shape[1], B.shape[0]))
@@ -387,7 +388,9 @@ def project_chunked(pod: POD, snapshots: Any, *, layout: str = "time", block: in
     ----------
     snapshots : array-like, shape (n_time, n_space) or (n_space, n_time)
     block : int
-        Snapshots per task.
+        Snapshots per task (rounded to a multiple of :func:`dynobs.pod.projection_step`, the
+        snapshots per product, so that the coefficients are those of :func:`dynobs.pod.project`
+        to the last bit).
 
     Returns
     -------
@@ -399,9 +402,12 @@ def project_chunked(pod: POD, snapshots: Any, *, layout: str = "time", block: in
     runner, source = runner or SerialRunner(), as_source(snapshots)
     WPhi = pod.modes * pod.weights[:, None]
     everything = slice(0, n_space)
+    step = projection_step(n_space)
+    block = max(1, block // step) * step
     out = []
     for batch in _batches(_slices(n_time, block), runner):
-        out += runner.map(project_task, [(_block(source, r, everything, layout == "space"), WPhi) for r in batch])
+        out += runner.map(project_task, [(_block(source, r, everything, layout == "space"), WPhi, step)
+                                         for r in batch])
         if progress is not None:
             progress(sum(r.stop - r.start for r in batch))
     return np.concatenate(out, axis=1)

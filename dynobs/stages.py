@@ -204,7 +204,7 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
         if window is None:
             X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
             with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
-                basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, n_keep=n_keep,
+                basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, block=p.block, n_keep=n_keep,
                                             progress=bar.update)
             del X
             return PODResult(basis, pod_mod.project(basis, learn.snapshots),  # Eq. (4.2a)

@@ -58,39 +58,45 @@ def assert_same_pod(a, b, k, rtol=1e-10):
     np.testing.assert_allclose(a.modes[:, :k], b.modes[:, :k], atol=rtol * np.abs(b.modes).max())
 
 
+def assert_identical_pod(a, b):
+    np.testing.assert_array_equal(a.eigenvalues, b.eigenvalues)
+    np.testing.assert_array_equal(a.modes, b.modes)
+
+
 def test_analytic_spectrum_and_in_memory_agreement(memmap_field):
     mm, w, lam = memmap_field
     k = 2 * R
-    ref = compute_pod(np.asarray(mm).T, w, k)  # today's path: snapshots in memory, float64
+    ref = compute_pod(np.asarray(mm).T, w, k, block=37, chunk=11)  # the in-memory path, float64
     np.testing.assert_allclose(ref.eigenvalues[:k], lam, rtol=1e-6)  # float32 storage
     chunked = compute_pod_chunked(mm, w, k, block=37, chunk=11)  # blocks that do not divide n_space
-    assert_same_pod(chunked, ref, k)
+    assert_identical_pod(chunked, ref)  # the same operations in the same order: the same bits
     Y = project_chunked(chunked, mm, block=7)  # Eq. (4.2a), by blocks of time
-    np.testing.assert_allclose(Y, project(ref, np.asarray(mm).T), rtol=1e-10, atol=1e-10 * np.abs(Y).max())
+    np.testing.assert_array_equal(Y, project(ref, np.asarray(mm).T))
+    other = compute_pod(np.asarray(mm).T, w, k)  # another blocking: the same to rounding
+    assert_same_pod(other, ref, k)
 
 
 def test_space_major_layout_rows_and_n_keep(memmap_field):
     mm, w, _ = memmap_field
     rows = slice(3, 40, 2)  # every other snapshot from the 4th (as pipeline.get_pod selects them)
-    ref = compute_pod(np.asarray(mm[rows], dtype=float).T, w, 4, n_keep=30)
+    ref = compute_pod(np.asarray(mm[rows]).T, w, 4, n_keep=30, block=100)
     got = compute_pod_chunked(mm.T, w, 4, layout="space", rows=rows, block=100, n_keep=30)
     assert got.k == ref.k == 2 * R  # n_keep capped at the numerical rank
-    assert_same_pod(got, ref, got.k)
+    assert_identical_pod(got, ref)
 
 
 def test_dask_threads_zarr_and_dask_array_sources(tmp_path, memmap_field):
     zarr = pytest.importorskip("zarr")
     da = pytest.importorskip("dask.array")
     mm, w, _ = memmap_field
-    ref = compute_pod(np.asarray(mm).T, w, 2 * R)
+    ref = compute_pod(np.asarray(mm).T, w, 2 * R, block=96)
     z = zarr.create_array(str(tmp_path / "x.zarr"), shape=mm.shape, chunks=(16, 96), dtype="float32")
     z[:] = mm
     runner = DaskRunner("threads", 2)
     for src in (z, da.from_array(np.asarray(mm), chunks=(13, 100)), mm):
         got = compute_pod_chunked(src, w, 2 * R, block=96, runner=runner)
-        assert_same_pod(got, ref, 2 * R)
-    np.testing.assert_allclose(project_chunked(got, z, block=9, runner=runner), project(ref, np.asarray(mm).T),
-                               rtol=1e-10, atol=1e-12)
+        assert_identical_pod(got, ref)
+    np.testing.assert_array_equal(project_chunked(got, z, block=9, runner=runner), project(ref, np.asarray(mm).T))
 
 
 def test_distributed_local_cluster_matches(memmap_field):
@@ -98,12 +104,12 @@ def test_distributed_local_cluster_matches(memmap_field):
     mm, w, _ = memmap_field
     p = PODConfig(n_snap_pod=40, k=2 * R, backend="dask", scheduler="distributed", block=200)
     p.validate()
-    ref = compute_pod(np.asarray(mm).T, w, 2 * R)
+    ref = compute_pod(np.asarray(mm).T, w, 2 * R, block=200)
     with open_runner(p) as runner:
         got = compute_pod_chunked(mm, w, 2 * R, block=200, runner=runner)
         Y = project_chunked(got, mm, block=11, runner=runner)
-    assert_same_pod(got, ref, 2 * R)
-    np.testing.assert_allclose(Y, project(ref, np.asarray(mm).T), rtol=1e-10, atol=1e-12)
+    assert_identical_pod(got, ref)
+    np.testing.assert_array_equal(Y, project(ref, np.asarray(mm).T))
 
 
 def test_randomized_exact_on_low_rank_and_power_iterations_help():
