@@ -7,25 +7,31 @@ travelling wave packet
 
     u(x, y, z, t) = sum_{kappa=1}^{R} A_kappa f_kappa(c, y, z) cos(kappa (x - 2 pi t / T) + phi_kappa),
 
-A_kappa a Gaussian packet spectrum, f_kappa a wall-normal profile that depends on the
-wavenumber. Its POD spectrum is known: each wavenumber is a pair of modes (cos and sin
-in x times f_kappa) of eigenvalue A_kappa^2 L_x S_kappa / 4, S_kappa the weighted sum of
-f_kappa^2 over (c, y, z); the field has rank 2R (R = 52: 104 modes), stored float32 as a
-zarr v3 array (n_time, n_space), chunks (n_time, block), uncompressed, under
-``outputs/bench/ooc/`` (float32 rounding adds a floor ~1e-17 of the largest eigenvalue).
+A_kappa a Gaussian packet spectrum centred on kappa = 16, f_kappa a wall-normal profile
+that depends on the wavenumber. Its POD spectrum is known: each wavenumber is a pair of
+modes (cos and sin in x times f_kappa) of eigenvalue A_kappa^2 L_x S_kappa / 4, S_kappa the
+weighted sum of f_kappa^2 over (c, y, z) (exact for R < nx / 2 and R < n_time / 2: the
+discrete Fourier modes are orthogonal). R = 99: rank 198, a spectrum that decays like a
+Gaussian in the wavenumber, lambda_100 / lambda_1 ~ 1e-3 and lambda_{l+1} / lambda_100 the
+gap that sets the randomised POD's error; stored float32 as a zarr v3 array (n_time,
+n_space), chunks (n_time, block), uncompressed, under ``outputs/bench/ooc/`` (deleted at
+the end unless ``--keep``; float32 rounding puts a floor ~1e-15 lambda_1 under the spectrum).
 
-Measured, each in its own process (peak RSS = ``ru_maxrss`` of that process):
+Measured, each in its own process (peak RSS = ``ru_maxrss`` of that process; disk reads =
+``read_bytes`` of ``/proc/self/io``, what did not come from the page cache):
 
-* ``inmem``: ``dynobs.pod.compute_pod`` on a smaller case held in RAM (the first
-  ``--inmem-blocks`` space blocks, float32, as ``pipeline.get_pod`` hands it over): the
-  in-memory path's flop rate, with the same 8192-point chunks (dsyrk 8192 x m);
+* ``inmem``: ``dynobs.pod.compute_pod`` on the first ``--inmem-blocks`` space blocks held in
+  RAM (float32, as ``stages.get_pod`` hands them over), single-threaded: the in-memory
+  path's flop rate;
 * ``exact``: ``dynobs.pod_chunked.compute_pod_chunked`` on the zarr store, dask threaded
-  scheduler with 2 threads, k = 100;
-* ``randomized``: ``dynobs.pod_chunked.randomized_pod`` (k = 100, oversampling 10,
-  ``--power-iterations``), same store and scheduler.
+  scheduler with ``--workers`` threads, k = 100;
+* ``randomized``: ``dynobs.pod_chunked.randomized_pod`` (k = 100) for each
+  ``precision:oversampling:power_iterations`` of ``--rand``, same store and scheduler.
 
-Flops counted for the exact POD: n_space m^2 (K by syrk) + 2 n_space m k (modes); the
-eigen-decomposition of K (m x m) is not counted but is in the time.
+Flops counted: exact n_space m^2 (K by syrk) + 2 n_space m k (modes); randomised
+2 n_space m l (sketch) + 4 n_space m l per power iteration + 2 n_space m l + 2 n_space l^2
+(Rayleigh-Ritz) + 2 n_space l k (modes). The eigen-decompositions are in the times, not in
+the counts.
 """
 
 from __future__ import annotations
@@ -57,7 +63,7 @@ class Case:
     ny: int = 80
     nz: int = 50
     n_time: int = 3000
-    n_waves: int = 52  #: R wavenumbers: 2R POD modes
+    n_waves: int = 99  #: R wavenumbers: 2R POD modes
     k: int = 100
     block: int = 16384  #: grid points per zarr chunk and per dask task
 
@@ -151,6 +157,20 @@ def flops_exact(n_space: int, m: int, k: int) -> float:
     return n_space * m * m + 2.0 * n_space * m * k
 
 
+def flops_randomized(n_space: int, m: int, k: int, l: int, q: int) -> float:
+    return n_space * (2.0 * m * l * (2 + 2 * q) + 2.0 * l * l + 2.0 * l * k)
+
+
+def disk_read_bytes() -> int:
+    try:
+        for line in Path("/proc/self/io").read_text().splitlines():
+            if line.startswith("read_bytes:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
 def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
     import zarr
 
@@ -162,7 +182,7 @@ def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
     w = np.load(wpath)
     k, block = opts["k"], opts["block"]
     out: dict = {"status": "ok"}
-    cpu0 = time.process_time()
+    cpu0, io0 = time.process_time(), disk_read_bytes()
     if name == "inmem":
         n = opts["inmem_blocks"] * block
         X = np.asarray(z[:, :n])  # float32 in RAM, (m, n)
@@ -180,31 +200,36 @@ def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
             pod = compute_pod_chunked(z, w, k, block=block, chunk=8192, runner=runner)
         else:
             pod = randomized_pod(z, w, k, rng=np.random.default_rng(0), oversampling=opts["oversampling"],
-                                 power_iterations=opts["power_iterations"], block=block, runner=runner)
+                                 power_iterations=opts["power_iterations"], precision=opts["precision"],
+                                 block=block, runner=runner)
         out["seconds"] = time.perf_counter() - t0
         out["n_space"] = z.shape[1]
         mp = Path(result).with_suffix(".modes.npy")
-        np.save(mp, pod.modes[:, :k])
+        np.save(mp, pod.modes[:, :k].astype(np.float32))  # float32: enough to compare the subspaces
         out["modes_path"] = str(mp)
     out["cpu_seconds"] = time.process_time() - cpu0  # all threads of the process
+    out["disk_read_gb"] = (disk_read_bytes() - io0) / 1e9
     out["m"] = z.shape[0]
     out["eigenvalues"] = pod.eigenvalues[: k + 10].tolist()
     out["load_avg"] = os.getloadavg()[0]
     Path(result).write_text(json.dumps(out))
     (cm.OUT / "ooc_results").mkdir(parents=True, exist_ok=True)
-    (cm.OUT / "ooc_results" / f"{name}.json").write_text(json.dumps(out))
+    (cm.OUT / "ooc_results" / f"{opts.get('tag', name)}.json").write_text(json.dumps(out))
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="out-of-core POD benchmark")
     ap.add_argument("--nx", type=int, default=Case.nx)
+    ap.add_argument("--ny", type=int, default=Case.ny)
+    ap.add_argument("--nz", type=int, default=Case.nz)
     ap.add_argument("--n-time", type=int, default=Case.n_time)
     ap.add_argument("--inmem-blocks", type=int, default=8, help="space blocks of the in-memory case")
     ap.add_argument("--space-blocks", type=int, default=0,
                     help="exact and randomized on the first N space blocks of the store only (0: all)")
-    ap.add_argument("--power-iterations", type=int, default=0)
+    ap.add_argument("--rand", default="mixed:70:0,float32:70:0,float64:70:0,mixed:30:1",
+                    help="randomised runs, comma-separated precision:oversampling:power_iterations")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--skip", default="")
+    ap.add_argument("--skip", default="", help="comma-separated: inmem, exact, randomized")
     ap.add_argument("--keep", action="store_true", help="keep the store (deleted at the end otherwise)")
     ap.add_argument("--worker")
     ap.add_argument("--store")
@@ -214,7 +239,7 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     if a.worker:
         return worker(a.worker, a.store, a.weights, json.loads(a.opts), a.result)
-    case = Case(nx=a.nx, n_time=a.n_time)
+    case = Case(nx=a.nx, ny=a.ny, nz=a.nz, n_time=a.n_time)
     root = cm.OUT / "ooc"
     load0 = os.getloadavg()
     print(f"shared machine: 2 cores shared with other agents; uptime: {os.popen('uptime').read().strip()}")
@@ -224,18 +249,26 @@ def main(argv: list[str] | None = None) -> None:
     print(f"data: {case.n_time} snapshots x {case.n_space:,} values ({case.nx} x {case.ny} x {case.nz} x 2), float32 "
           f"zarr, chunks ({case.n_time}, {case.block}), {nbytes / 1e9:.1f} GB; made/reused in "
           f"{time.perf_counter() - t:.0f} s", flush=True)
-    opts = {"k": case.k, "block": case.block, "workers": a.workers, "inmem_blocks": a.inmem_blocks,
-            "oversampling": 10, "power_iterations": a.power_iterations, "space_blocks": a.space_blocks}
+    base = {"k": case.k, "block": case.block, "workers": a.workers, "inmem_blocks": a.inmem_blocks,
+            "space_blocks": a.space_blocks}
+    runs = [("inmem", "inmem", dict(base)), ("exact", "exact", dict(base))]
+    for spec in (x for x in a.rand.split(",") if x):
+        prec, over, q = spec.split(":")
+        runs.append((f"rand {prec} p={over} q={q}", "randomized",
+                     {**base, "precision": prec, "oversampling": int(over), "power_iterations": int(q),
+                      "tag": f"rand_{prec}_{over}_{q}"}))
     res = {}
-    for name in ("inmem", "exact", "randomized"):
-        if name in a.skip.split(","):
+    skip = set(a.skip.split(","))
+    for label, name, opts in runs:
+        if name in skip:
             continue
-        print(f"  running {name} ...", flush=True)
+        print(f"  running {label} ... ({os.popen('uptime').read().strip()})", flush=True)
         r = cm.run_worker(SCRIPT, [name, "--store", str(store), "--weights", str(wpath), "--opts", json.dumps(opts)],
                           timeout=7200)
-        r["load_after"] = os.getloadavg()[0]
-        res[name] = r
-        print(f"    {name}: {r.get('seconds', float('nan')):.1f} s, peak RSS {r.get('peak_rss_mb', 0):.0f} MB, "
+        r["load_after"], r["opts"], r["name"] = os.getloadavg()[0], opts, name
+        res[label] = r
+        print(f"    {label}: {r.get('seconds', float('nan')):.1f} s, CPU {r.get('cpu_seconds', float('nan')):.1f} s, "
+              f"peak RSS {r.get('peak_rss_mb', 0):.0f} MB, disk read {r.get('disk_read_gb', float('nan')):.1f} GB, "
               f"status {r.get('status')}, load {r['load_after']:.2f}", flush=True)
     report(res, case, np.load(lpath), np.load(wpath))
     for line in cm.machine_lines():
@@ -252,36 +285,48 @@ def main(argv: list[str] | None = None) -> None:
 
 def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
     k = case.k
-    print(f"\n{'method':12s} {'n_space':>10s} {'seconds':>9s} {'CPU s':>8s} {'GFLOP/s':>8s} {'GFLOP/CPU-s':>12s} "
-          f"{'peak RSS MB':>12s}")
-    rate = {}
-    for name, r in res.items():
+    ok = {lab: r for lab, r in res.items() if r.get("status") == "ok"}
+    for lab, r in res.items():
         if r.get("status") != "ok":
-            print(f"{name:12s} failed: {r.get('error', '')[:200]}")
-            continue
-        fl = flops_exact(r["n_space"], r["m"], k)
-        rate[name] = fl / r["seconds"] / 1e9
-        shown = f"{rate[name]:8.2f}" if name != "randomized" else "     (-)"
-        cpu = r.get("cpu_seconds", float("nan"))
-        per_cpu = f"{fl / cpu / 1e9:12.2f}" if name != "randomized" else "         (-)"
-        print(f"{name:12s} {r['n_space']:>10,d} {r['seconds']:9.1f} {cpu:8.1f} {shown} {per_cpu} "
-              f"{r['peak_rss_mb']:12.0f}")
-    if "inmem" in rate and "exact" in rate:
-        print(f"exact chunked / in-memory flop rate: {rate['exact'] / rate['inmem']:.2f} (target >= 0.75)")
-    if "exact" in res and res["exact"].get("status") == "ok":
-        le = np.array(res["exact"]["eigenvalues"][:k])
-        if res["exact"]["n_space"] == case.n_space:
-            print(f"exact vs analytic spectrum (float32 data): max rel err over {k} eigenvalues "
-                  f"{np.max(np.abs(le - lam_exact[:k]) / lam_exact[:k]):.2e}")
-        if "randomized" in res and res["randomized"].get("status") == "ok":
-            lr = np.array(res["randomized"]["eigenvalues"][:k])
-            Me = np.load(res["exact"]["modes_path"])
-            Mr = np.load(res["randomized"]["modes_path"])
-            sw = np.sqrt(w[: Me.shape[0]])[:, None]
+            print(f"{lab}: failed: {r.get('error', '')[:300]}")
+    ex = ok.get("exact")
+    le = np.array(ex["eigenvalues"][:k]) if ex else None
+    lam = lam_exact
+    print(f"\nanalytic spectrum: lambda_100/lambda_1 = {lam[k - 1] / lam[0]:.2e}; gap lambda_(l+1)/lambda_100 = "
+          + ", ".join(f"{lam[l] / lam[k - 1]:.1e} (l={l})" for l in (110, 130, 150, 170) if l < lam.size))
+    print(f"\n{'method':26s} {'n_space':>10s} {'wall s':>8s} {'CPU s':>8s} {'GFLOP':>8s} {'GF/s':>6s} {'GF/CPU-s':>9s} "
+          f"{'RSS MB':>7s} {'disk GB':>8s} {'eig err vs exact':>17s} {'vs analytic':>12s} {'sin angle':>10s} "
+          f"{'wall/exact':>10s} {'CPU/exact':>10s}")
+    rate, per_cpu = {}, {}
+    for lab, r in ok.items():
+        m, n = r["m"], r["n_space"]
+        if r["name"] == "randomized":
+            l = min(k + r["opts"]["oversampling"], m)
+            fl = flops_randomized(n, m, k, l, r["opts"]["power_iterations"])
+        else:
+            fl = flops_exact(n, m, k)
+        rate[lab], per_cpu[lab] = fl / r["seconds"] / 1e9, fl / r["cpu_seconds"] / 1e9
+        lr = np.array(r["eigenvalues"][:k])
+        e_ex = e_an = sin = w_ratio = c_ratio = float("nan")
+        if n == case.n_space:
+            e_an = float(np.max(np.abs(lr - lam[:k]) / lam[:k]))
+        if ex and r["name"] == "randomized" and ex["n_space"] == n:
+            e_ex = float(np.max(np.abs(lr - le) / le))
+            Me, Mr = np.load(ex["modes_path"]), np.load(r["modes_path"])
+            sw = np.sqrt(w[:n])[:, None]
             s = np.linalg.svd((Me * sw).T @ (Mr * sw), compute_uv=False)
-            print(f"randomized vs exact: max rel eigenvalue err {np.max(np.abs(lr - le) / le):.2e} (target 1e-6), "
-                  f"sin of largest principal angle {np.sqrt(max(0.0, 1 - s.min() ** 2)):.2e}; time ratio "
-                  f"randomized / exact {res['randomized']['seconds'] / res['exact']['seconds']:.3f} (target <= 0.2)")
+            sin = float(np.sqrt(max(0.0, 1 - s.min() ** 2)))
+            w_ratio, c_ratio = r["seconds"] / ex["seconds"], r["cpu_seconds"] / ex["cpu_seconds"]
+        print(f"{lab:26s} {n:>10,d} {r['seconds']:8.1f} {r['cpu_seconds']:8.1f} {fl / 1e9:8.0f} {rate[lab]:6.2f} "
+              f"{per_cpu[lab]:9.2f} {r['peak_rss_mb']:7.0f} {r.get('disk_read_gb', float('nan')):8.1f} "
+              f"{e_ex:17.2e} {e_an:12.2e} {sin:10.2e} {w_ratio:10.3f} {c_ratio:10.3f}")
+    if "inmem" in rate and "exact" in rate:
+        print(f"exact chunked / in-memory flop rate: {rate['exact'] / rate['inmem']:.2f} per wall second "
+              f"({ok['exact']['opts']['workers']} threads against 1), {per_cpu['exact'] / per_cpu['inmem']:.2f} "
+              "per CPU second (target >= 0.75)")
+    print("eig err: max over the 100 leading eigenvalues of |lambda~ - lambda| / lambda (target 1e-6 against exact);"
+          " sin angle: largest principal angle between the 100-mode subspaces; wall/exact, CPU/exact: time ratios "
+          "(target <= 0.2)")
 
 
 if __name__ == "__main__":

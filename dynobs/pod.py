@@ -42,6 +42,7 @@ log = logging.getLogger(__name__)
 BACKENDS = ("memory", "dask")  #: ``pod.backend``
 METHODS = ("exact", "randomized")  #: ``pod.method``
 SCHEDULERS = ("threads", "distributed")  #: ``pod.scheduler``
+PRECISIONS = ("float64", "mixed", "float32")  #: ``pod.precision`` of the randomised POD's products
 
 
 @dataclass
@@ -61,13 +62,14 @@ class PODConfig:
     block: int = 65536  #: grid points (time instants when projecting) per dask task
     oversampling: int = 10  #: randomized: extra columns of the range finder beyond k
     power_iterations: int = 1  #: randomized: subspace iterations with X^T W X
+    precision: str = "float64"  #: randomized: float64 | mixed (range finder in float32) | float32 (all)
     seed: int = 0  #: randomized: seed of the Gaussian test matrix
     compare_exact: bool = True  #: randomized: also compute the exact POD and report the error in the metrics
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the ``pod.*`` key of an invalid value."""
         require_finite(self, "pod")
-        choices = {"backend": BACKENDS, "method": METHODS, "scheduler": SCHEDULERS}
+        choices = {"backend": BACKENDS, "method": METHODS, "scheduler": SCHEDULERS, "precision": PRECISIONS}
         for key, allowed in choices.items():
             if getattr(self, key) not in allowed:
                 raise ValueError(f"pod.{key}={getattr(self, key)!r} is not one of {', '.join(allowed)}")

@@ -24,9 +24,12 @@ A = W^{1/2} X (n_space x m) with l = k + oversampling columns, in O(n_space m l)
 1. Y = A^T Omega (m x l), Omega Gaussian, drawn block by block from seeds of ``rng``;
    Q = qr(Y);
 2. ``power_iterations`` times: Y = A^T (A Q), Q = qr(Y) (one pass over the data each);
-3. Rayleigh-Ritz in the same pass as the modes' data: P = A Q (n_space x l, kept),
-   G = P^T P / m = Q^T K Q, G = U diag(lambda) U^T;
+3. Rayleigh-Ritz in one more pass, which also gives the modes' data: P = A Q
+   (n_space x l, kept), G = P^T P / m = Q^T K Q (summed block by block), G = U diag(lambda) U^T;
 4. time eigenvectors V = Q U, modes Phi = W^{-1/2} P U diag(m lambda)^{-1/2}, signs as step 2.
+
+Steps 1-2 only find a subspace: they may run in single precision (``precision``), whose
+rounding perturbs the subspace and so the Ritz values only to second order.
 
 Projection (:func:`project_chunked`): Y = Phi^T W V (Eq. 4.2a) block by block in time.
 
@@ -203,35 +206,50 @@ def modes_task(B: Any, T: np.ndarray, chunk: int) -> np.ndarray:
     return out
 
 
-def sketch_task(B: Any, sw: np.ndarray, seed: int, l: int, chunk: int) -> tuple[np.ndarray, float]:
-    """(W^{1/2} B) Omega_b with a Gaussian Omega_b (c x l) of its own seed, and ||W^{1/2} B||_F^2."""
+def _cast(B: np.ndarray, dtype: Any) -> np.ndarray:
+    return np.asarray(B, dtype=dtype)
+
+
+def sketch_task(B: Any, sw: np.ndarray, seed: int, l: int, chunk: int, dtype: Any = np.float64
+                ) -> tuple[np.ndarray, float]:
+    """(W^{1/2} B) Omega_b with a Gaussian Omega_b (c x l) of its own seed, and ||W^{1/2} B||_F^2.
+
+    The products in ``dtype`` (float32: single-precision BLAS), their sums over chunks in float64.
+    """
     B = _read(B)
-    Omega = np.random.default_rng(seed).standard_normal((B.shape[1], l)) * sw[:, None]
+    Omega = np.random.default_rng(seed).standard_normal((B.shape[1], l), dtype=dtype) * sw[:, None].astype(dtype)
     Y, energy = np.zeros((B.shape[0], l)), 0.0
     for c in _slices(B.shape[1], chunk):
-        Bc = np.asarray(B[:, c], dtype=np.float64)
+        Bc = _cast(B[:, c], dtype)
         Y += Bc @ Omega[c]
-        energy += float(np.einsum("ij,ij,j->", Bc, Bc, sw[c] ** 2))
+        energy += float(np.einsum("ij,ij->j", Bc, Bc).astype(np.float64) @ sw[c] ** 2)
     return Y, energy
 
 
-def power_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int) -> np.ndarray:
-    """(W^{1/2} B)(W^{1/2} B)^T Q, shape (m, l): the block's part of m K Q."""
+def power_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int, dtype: Any = np.float64) -> np.ndarray:
+    """(W^{1/2} B)(W^{1/2} B)^T Q, shape (m, l): the block's part of m K Q (products in ``dtype``)."""
     B = _read(B)
-    Y = np.zeros_like(Q)
+    Q, w = Q.astype(dtype, copy=False), (sw**2).astype(dtype)
+    Y = np.zeros(Q.shape)
     for c in _slices(B.shape[1], chunk):
-        Bc = np.asarray(B[:, c], dtype=np.float64)
-        Y += Bc @ ((Bc.T @ Q) * (sw[c, None] ** 2))
+        Bc = _cast(B[:, c], dtype)
+        Y += Bc @ ((Bc.T @ Q) * w[c, None])
     return Y
 
 
-def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int) -> np.ndarray:
-    """P_b = (W^{1/2} B)^T Q, shape (c, l): the block's rows of A Q."""
+def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int, dtype: Any = np.float64,
+              keep: Any = np.float64) -> tuple[np.ndarray, np.ndarray]:
+    """P_b = (W^{1/2} B)^T Q, shape (c, l), the block's rows of A Q (products in ``dtype``, returned
+    as ``keep``), and P_b^T P_b in float64 (its part of m Q^T K Q)."""
     B = _read(B)
-    P = np.empty((B.shape[1], Q.shape[1]))
+    Q = Q.astype(dtype, copy=False)
+    P, G = np.empty((B.shape[1], Q.shape[1]), keep), np.zeros((Q.shape[1], Q.shape[1]))
     for c in _slices(B.shape[1], chunk):
-        P[c] = (np.asarray(B[:, c], dtype=np.float64).T @ Q) * sw[c, None]
-    return P
+        Pc = (_cast(B[:, c], dtype).T @ Q) * sw[c, None].astype(dtype)
+        P[c] = Pc
+        Pc = Pc.astype(np.float64, copy=False)
+        G += Pc.T @ Pc
+    return P, G
 
 
 def project_task(B: Any, WPhi: np.ndarray, rows: int) -> np.ndarray:
@@ -255,17 +273,21 @@ def _check(snapshots: Any, weights: np.ndarray, k: int, layout: str, rows: slice
 
 
 def _space_pass(runner, fn, source, rows, n_space, block, space_major, extra, progress,
-                into: np.ndarray | None = None) -> list:
+                into: np.ndarray | None = None, collect: Callable[[slice, Any], None] | None = None) -> list:
     """Run ``fn(block, *extra(cols))`` over the space blocks, a batch at a time: the results in
-    order, or written into the rows ``cols`` of ``into`` as each batch returns (no second copy)."""
+    order, written into the rows ``cols`` of ``into`` as each batch returns (no second copy),
+    or handed to ``collect(cols, result)``."""
     out = []
     for batch in _batches(_slices(n_space, block), runner):
         res = runner.map(fn, [(_block(source, rows, c, space_major), *extra(c)) for c in batch])
-        if into is None:
+        if into is None and collect is None:
             out += res
         else:
             for c, r in zip(batch, res):
-                into[c] = r
+                if collect is not None:
+                    collect(c, r)
+                else:
+                    into[c] = r
         if progress is not None:
             progress(sum(c.stop - c.start for c in batch))
     return out
@@ -327,21 +349,35 @@ def compute_pod_chunked(snapshots: Any, weights: np.ndarray, k: int, *, layout: 
     return POD(fix_signs(Phi), lam, weights)
 
 
+_DTYPES = {"float64": (np.float64, np.float64, np.float64), "mixed": (np.float32, np.float64, np.float32),
+           "float32": (np.float32, np.float32, np.float32)}  #: ``pod.precision``: range finder, Ritz, A Q kept
+
+
 def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.random.Generator,
-                   oversampling: int = 10, power_iterations: int = 1, layout: str = "time",
-                   rows: slice | None = None, block: int = 65536, chunk: int = 8192, runner: Any = None,
-                   progress: Progress = None) -> POD:
+                   oversampling: int = 10, power_iterations: int = 1, precision: str = "float64",
+                   layout: str = "time", rows: slice | None = None, block: int = 65536, chunk: int = 8192,
+                   runner: Any = None, progress: Progress = None) -> POD:
     """Leading ``k`` POD modes by a randomised range finder in the energy inner product.
 
     Halko-Martinsson-Tropp with ``power_iterations`` subspace iterations on
     A = W^{1/2} X (steps 1-4 of the module): 2 + ``power_iterations`` passes over the
     data and O(n_space m l) flops, l = k + ``oversampling``, against O(n_space m^2) for
-    the exact POD. The error falls like (lambda_{l+1} / lambda_k)^(power_iterations + 1/2).
+    the exact POD. The relative error of lambda_i falls like
+    (lambda_{l+1} / lambda_i)^(2 power_iterations + 1): the oversampling and the power
+    iterations are chosen from the gap of the spectrum after mode k.
 
     Parameters
     ----------
     rng : numpy.random.Generator
         Draws one seed per space block (the test matrix is the same whatever the runner).
+    precision : {"float64", "mixed", "float32"}
+        Of the products (their sums over chunks and blocks are always float64).
+        "mixed": the range finder (steps 1-2) in single precision, which perturbs only the
+        subspace (the Ritz values' error is of second order in it, ~ u^2 (lambda_1 /
+        lambda_k)^2, u = 6e-8), the Rayleigh-Ritz products (step 3) in double, A Q kept in
+        single precision (half the memory; the modes to ~u, well inside their error against
+        the exact modes); "float32": all in single precision (the Ritz values then carry a
+        rounding error of order u relative).
     Others as :func:`compute_pod_chunked`.
 
     Returns
@@ -350,24 +386,35 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
         ``k`` modes; ``eigenvalues`` holds the l Ritz values (the leading ones are the
         estimates of lambda_1..lambda_k) and ``total_energy`` the trace of K.
     """
+    if precision not in _DTYPES:
+        raise ValueError(f"pod.precision={precision!r} is not one of {', '.join(_DTYPES)}")
+    finder, ritz, kept = _DTYPES[precision]
     rows, m, n_space, weights = _check(snapshots, weights, k, layout, rows)
     runner, source, sw = runner or SerialRunner(), as_source(snapshots), np.sqrt(weights)
+    space_major = layout == "space"
     l = min(k + oversampling, m)
     cols = _slices(n_space, block)
     seeds = dict(zip((c.start for c in cols), rng.integers(0, 2**63 - 1, size=len(cols)).tolist()))
-    parts = _space_pass(runner, sketch_task, source, rows, n_space, block, layout == "space",
-                        lambda c: (sw[c], seeds[c.start], l, chunk), progress)
+    parts = _space_pass(runner, sketch_task, source, rows, n_space, block, space_major,
+                        lambda c: (sw[c], seeds[c.start], l, chunk, finder), progress)
     Y = sum(p[0] for p in parts)
     trace = sum(p[1] for p in parts) / m
+    del parts
     for _ in range(power_iterations):
         Q = np.linalg.qr(Y)[0]
-        Y = sum(_space_pass(runner, power_task, source, rows, n_space, block, layout == "space",
-                            lambda c: (sw[c], Q, chunk), progress))
+        Y = sum(_space_pass(runner, power_task, source, rows, n_space, block, space_major,
+                            lambda c: (sw[c], Q, chunk, finder), progress))
     Q = np.linalg.qr(Y)[0]
-    P = np.empty((n_space, l))  # A Q
-    _space_pass(runner, ritz_task, source, rows, n_space, block, layout == "space", lambda c: (sw[c], Q, chunk),
-                progress, into=P)
-    G = P.T @ P / m
+    P = np.empty((n_space, l), kept)  # A Q
+    G = np.zeros((l, l))
+
+    def keep(c: slice, part: tuple[np.ndarray, np.ndarray]) -> None:
+        P[c] = part[0]
+        G[...] += part[1]
+
+    _space_pass(runner, ritz_task, source, rows, n_space, block, space_major,
+                lambda c: (sw[c], Q, chunk, ritz, kept), progress, collect=keep)
+    G /= m  # Q^T K Q
     lam, U = np.linalg.eigh((G + G.T) / 2)
     order = np.argsort(lam)[::-1]
     lam, U = lam[order], U[:, order]
@@ -375,9 +422,10 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
         raise ValueError(f"pod.k={k} exceeds the numerical rank of the snapshots (Ritz value {k} is "
                          f"{lam[k - 1]:.3g} against {lam[0]:.3g} for the first); lower pod.k")
     R = U[:, :k] / np.sqrt(m * lam[:k])
-    for c in _slices(n_space, 8192):  # Phi = W^{-1/2} P R, in place in the first k columns of P
-        P[c, :k] = (P[c] @ R) / sw[c, None]
-    return POD(fix_signs(P[:, :k]), lam, weights, total_energy=float(trace))
+    Phi = P[:, :k] if kept == np.float64 else np.empty((n_space, k))
+    for c in _slices(n_space, 8192):  # Phi = W^{-1/2} P R (in place in P's first k columns if float64)
+        Phi[c] = (P[c].astype(np.float64, copy=False) @ R) / sw[c, None]
+    return POD(fix_signs(Phi), lam, weights, total_energy=float(trace))
 
 
 def project_chunked(pod: POD, snapshots: Any, *, layout: str = "time", block: int = 256, runner: Any = None,

@@ -108,6 +108,7 @@ def run_pod(p: PODConfig, learn: Any, rows: slice, tests: Sequence[Any], weights
             else:
                 basis = randomized_pod(learn, weights, p.k, rng=np.random.default_rng(p.seed),
                                        oversampling=p.oversampling, power_iterations=p.power_iterations,
+                                       precision=p.precision,
                                        rows=rows, block=p.block, chunk=p.chunk, runner=runner,
                                        progress=bar.update)
         metrics["pod_seconds_basis"] = time.perf_counter() - t0
@@ -134,4 +135,5 @@ def cache_key(p: PODConfig) -> dict[str, Any]:
     if p.method == "exact":
         return {}
     return {"method": p.method, "k": p.k, "oversampling": p.oversampling,
-            "power_iterations": p.power_iterations, "seed": p.seed}
+            "power_iterations": p.power_iterations, "seed": p.seed,
+            **({} if p.precision == "float64" else {"precision": p.precision})}

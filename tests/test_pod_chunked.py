@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from dynobs.pod import PODConfig, compute_pod, project
+from dynobs.pod import PRECISIONS, PODConfig, compute_pod, project
 from dynobs.pod_chunked import compare_pod, compute_pod_chunked, project_chunked, randomized_pod
 from dynobs.pod_run import run_pod
 
@@ -131,6 +131,21 @@ def test_randomized_exact_on_low_rank_and_power_iterations_help():
     assert e[1]["subspace_sin"] < e[0]["subspace_sin"]
 
 
+def test_randomized_single_precision_range_finder_errs_only_to_second_order():
+    X, w, _ = wave_field(m=60)  # rank 2R <= l: the range finder is exact but for rounding
+    exact = compute_pod_chunked(X, w, 2 * R)
+    err = {prec: compare_pod(randomized_pod(X, w, 2 * R, rng=np.random.default_rng(1), oversampling=4,
+                                            power_iterations=0, precision=prec, block=50), exact, 2 * R)
+           for prec in PRECISIONS}
+    u = float(np.finfo(np.float32).eps)
+    assert err["float64"]["eig_rel_err_max"] < 1e-13
+    # a subspace found in single precision, its Ritz values in double: the error is of order u^2
+    assert err["mixed"]["eig_rel_err_max"] < 1e-3 * u
+    assert err["mixed"]["mode_err_max"] < 10 * u and err["float32"]["mode_err_max"] < 10 * u  # kept in float32
+    assert err["float32"]["eig_rel_err_max"] < 10 * u  # all in single precision: of order u
+    assert err["mixed"]["eig_rel_err_max"] < 1e-2 * err["float32"]["eig_rel_err_max"]
+
+
 def test_randomized_is_seeded_and_runner_independent():
     X, w, _ = wave_field(m=50, noise=0.05)
     a = randomized_pod(X, w, 5, rng=np.random.default_rng(7), block=64)
@@ -153,7 +168,8 @@ def test_run_pod_reports_memory_and_randomized_error(memmap_field):
 @pytest.mark.parametrize("change, key", [
     ({"backend": "gpu"}, "pod.backend"), ({"method": "svd"}, "pod.method"),
     ({"scheduler": "distributed"}, "pod.backend=dask"), ({"backend": "dask", "cluster": "tcp://h:8786"}, "pod.cluster"),
-    ({"block": 0}, "pod.block"), ({"power_iterations": -1}, "pod.power_iterations")])
+    ({"block": 0}, "pod.block"), ({"power_iterations": -1}, "pod.power_iterations"),
+    ({"precision": "half"}, "pod.precision")])
 def test_config_errors_name_the_key(change, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         PODConfig(**change).validate()
