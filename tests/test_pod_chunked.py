@@ -205,5 +205,5 @@ def test_ginzburg_landau_run_is_the_same_through_the_dask_path(compose_cfg, tmp_
         m = execute(compose_cfg(overrides), tmp_path / backend / "run", overrides)
         fit[backend] = m["fit_energy"]
         assert m["pod_peak_rss_mb"] > 0
-    assert fit["dask"] == pytest.approx(fit["memory"], rel=1e-10)
+    assert fit["dask"] == fit["memory"]  # the same POD to the last bit, so the same run
     assert m["pod_rand_eig_rel_err_max"] < 1e-6 and m["pod_method"] == "randomized"
