@@ -65,7 +65,8 @@ class Case:
     n_time: int = 3000
     n_waves: int = 99  #: R wavenumbers: 2R POD modes
     k: int = 100
-    block: int = 16384  #: grid points per zarr chunk and per dask task
+    block: int = 16384  #: grid points per dask task
+    zarr_chunk: int = 16384  #: grid points per zarr chunk (one chunk per task)
 
     @property
     def n_space(self) -> int:
@@ -124,7 +125,7 @@ def make_store(case: Case, root: Path) -> tuple[Path, Path, Path]:
     lam = np.sort(np.repeat(A**2 * (2 * np.pi) * S / 4, 2))[::-1]
     np.save(lpath, lam)
     np.save(wpath, w)
-    za = zarr.create_array(str(path), shape=(case.n_time, case.n_space), chunks=(case.n_time, case.block),
+    za = zarr.create_array(str(path), shape=(case.n_time, case.n_space), chunks=(case.n_time, case.zarr_chunk),
                            dtype="float32", compressors=None, fill_value=0.0)
 
     def write(i0: int) -> None:
@@ -226,7 +227,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--inmem-blocks", type=int, default=8, help="space blocks of the in-memory case")
     ap.add_argument("--space-blocks", type=int, default=0,
                     help="exact and randomized on the first N space blocks of the store only (0: all)")
-    ap.add_argument("--rand", default="mixed:70:0,float32:70:0,float64:70:0,mixed:30:1",
+    ap.add_argument("--rand", default="mixed:70:0,float32:70:0,float32:60:0,mixed:30:1",
                     help="randomised runs, comma-separated precision:oversampling:power_iterations")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--skip", default="", help="comma-separated: inmem, exact, randomized")
@@ -247,7 +248,8 @@ def main(argv: list[str] | None = None) -> None:
     store, wpath, lpath = make_store(case, root)
     nbytes = case.n_time * case.n_space * 4
     print(f"data: {case.n_time} snapshots x {case.n_space:,} values ({case.nx} x {case.ny} x {case.nz} x 2), float32 "
-          f"zarr, chunks ({case.n_time}, {case.block}), {nbytes / 1e9:.1f} GB; made/reused in "
+          f"zarr, chunks ({case.n_time}, {case.zarr_chunk}), {case.block} points per task, {nbytes / 1e9:.1f} GB; "
+          f"made/reused in "
           f"{time.perf_counter() - t:.0f} s", flush=True)
     base = {"k": case.k, "block": case.block, "workers": a.workers, "inmem_blocks": a.inmem_blocks,
             "space_blocks": a.space_blocks}

@@ -229,11 +229,11 @@ def sketch_task(B: Any, sw: np.ndarray, seed: int, l: int, chunk: int, dtype: An
 def power_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int, dtype: Any = np.float64) -> np.ndarray:
     """(W^{1/2} B)(W^{1/2} B)^T Q, shape (m, l): the block's part of m K Q (products in ``dtype``)."""
     B = _read(B)
-    Q, w = Q.astype(dtype, copy=False), (sw**2).astype(dtype)
+    QT, w = np.ascontiguousarray(Q.T, dtype=dtype), (sw**2).astype(dtype)
     Y = np.zeros(Q.shape)
     for c in _slices(B.shape[1], chunk):
         Bc = _cast(B[:, c], dtype)
-        Y += Bc @ ((Bc.T @ Q) * w[c, None])
+        Y += Bc @ ((QT @ Bc).T * w[c, None])  # Q^T B_c: the faster layout of the product
     return Y
 
 
@@ -243,9 +243,11 @@ def ritz_task(B: Any, sw: np.ndarray, Q: np.ndarray, chunk: int, dtype: Any = np
     as ``keep``), and P_b^T P_b in float64 (its part of m Q^T K Q)."""
     B = _read(B)
     Q = Q.astype(dtype, copy=False)
+    QT = np.ascontiguousarray(Q.T) if dtype == np.float32 else None  # sgemm is faster as Q^T B_c
     P, G = np.empty((B.shape[1], Q.shape[1]), keep), np.zeros((Q.shape[1], Q.shape[1]))
     for c in _slices(B.shape[1], chunk):
-        Pc = (_cast(B[:, c], dtype).T @ Q) * sw[c, None].astype(dtype)
+        Bc = _cast(B[:, c], dtype)
+        Pc = (Bc.T @ Q if QT is None else (QT @ Bc).T) * sw[c, None].astype(dtype)
         P[c] = Pc
         Pc = Pc.astype(np.float64, copy=False)
         G += Pc.T @ Pc
