@@ -315,7 +315,7 @@ def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
         if ex and r["name"] == "randomized" and ex["n_space"] == n:
             e_ex = float(np.max(np.abs(lr - le) / le))
             Me, Mr = np.load(ex["modes_path"]), np.load(r["modes_path"])
-            sw = np.sqrt(w[:n])[:, None]
+            sw = np.sqrt(w[:n]).astype(np.float32)[:, None]  # float32: the angles are ~1e-4
             s = np.linalg.svd((Me * sw).T @ (Mr * sw), compute_uv=False)
             sin = float(np.sqrt(max(0.0, 1 - s.min() ** 2)))
             w_ratio, c_ratio = r["seconds"] / ex["seconds"], r["cpu_seconds"] / ex["cpu_seconds"]
