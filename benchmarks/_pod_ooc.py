@@ -211,7 +211,7 @@ def worker(name: str, store: str, wpath: str, opts: dict, result: str) -> None:
     out["cpu_seconds"] = time.process_time() - cpu0  # all threads of the process
     out["disk_read_gb"] = (disk_read_bytes() - io0) / 1e9
     out["m"] = z.shape[0]
-    out["eigenvalues"] = pod.eigenvalues[: k + 10].tolist()
+    out["eigenvalues"] = pod.eigenvalues[: k + 100].tolist()  # the randomised POD's: its l Ritz values
     out["load_avg"] = os.getloadavg()[0]
     Path(result).write_text(json.dumps(out))
     (cm.OUT / "ooc_results").mkdir(parents=True, exist_ok=True)
@@ -299,7 +299,7 @@ def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
     print(f"\n{'method':26s} {'n_space':>10s} {'wall s':>8s} {'CPU s':>8s} {'GFLOP':>8s} {'GF/s':>6s} {'GF/CPU-s':>9s} "
           f"{'RSS MB':>7s} {'disk GB':>8s} {'eig err vs exact':>17s} {'vs analytic':>12s} {'sin angle':>10s} "
           f"{'wall/exact':>10s} {'CPU/exact':>10s}")
-    rate, per_cpu = {}, {}
+    rate, per_cpu, ritz_gap = {}, {}, {}
     for lab, r in ok.items():
         m, n = r["m"], r["n_space"]
         if r["name"] == "randomized":
@@ -319,9 +319,15 @@ def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
             s = np.linalg.svd((Me * sw).T @ (Mr * sw), compute_uv=False)
             sin = float(np.sqrt(max(0.0, 1 - s.min() ** 2)))
             w_ratio, c_ratio = r["seconds"] / ex["seconds"], r["cpu_seconds"] / ex["cpu_seconds"]
+        if r["name"] == "randomized":
+            ritz_gap[lab] = r["eigenvalues"][l - 1] / r["eigenvalues"][k - 1]
         print(f"{lab:26s} {n:>10,d} {r['seconds']:8.1f} {r['cpu_seconds']:8.1f} {fl / 1e9:8.0f} {rate[lab]:6.2f} "
               f"{per_cpu[lab]:9.2f} {r['peak_rss_mb']:7.0f} {r.get('disk_read_gb', float('nan')):8.1f} "
               f"{e_ex:17.2e} {e_an:12.2e} {sin:10.2e} {w_ratio:10.3f} {c_ratio:10.3f}")
+    for lab, g in ritz_gap.items():
+        o = ok[lab]["opts"]
+        print(f"{lab}: Ritz gap lambda~_l/lambda~_k = {g:.2e} (analytic lambda_(l+1)/lambda_k = "
+              f"{lam[k + o['oversampling']] / lam[k - 1]:.2e}, q = {o['power_iterations']})")
     if "inmem" in rate and "exact" in rate:
         print(f"exact chunked / in-memory flop rate: {rate['exact'] / rate['inmem']:.2f} per wall second "
               f"({ok['exact']['opts']['workers']} threads against 1), {per_cpu['exact'] / per_cpu['inmem']:.2f} "

@@ -85,8 +85,10 @@ def run_pod(p: PODConfig, learn: Any, rows: slice, tests: Sequence[Any], weights
     Y : list of ndarray, shapes (n_keep', n_time) of ``learn`` then of each of ``tests``
     metrics : dict
         ``pod_peak_rss_mb``, ``pod_start_rss_mb``, ``pod_seconds_basis``, ``pod_method``,
-        ``pod_backend`` and, for a randomised POD compared with the exact one,
-        ``pod_rand_eig_rel_err_max``, ``pod_rand_mode_err_max``, ``pod_rand_subspace_sin``.
+        ``pod_backend``; for a randomised POD ``pod_rand_ritz_gap``, the ratio of the last of
+        the l Ritz values to the k-th (an estimate of lambda_{l+1} / lambda_k: with no power
+        iteration the eigenvalues' relative error is of its order), and, compared with the
+        exact POD, ``pod_rand_eig_rel_err_max``, ``pod_rand_mode_err_max``, ``pod_rand_subspace_sin``.
     """
     if runner is None and p.backend == "dask":
         from . import pod_dask  # dask is the optional `dask` dependency: imported only when asked for
@@ -112,6 +114,8 @@ def run_pod(p: PODConfig, learn: Any, rows: slice, tests: Sequence[Any], weights
                                        rows=rows, block=p.block, chunk=p.chunk, runner=runner,
                                        progress=bar.update)
         metrics["pod_seconds_basis"] = time.perf_counter() - t0
+        if p.method == "randomized":  # the gap the Ritz values see: lambda~_l / lambda~_k
+            metrics["pod_rand_ritz_gap"] = float(basis.eigenvalues[-1] / basis.eigenvalues[p.k - 1])
         if p.method == "randomized" and p.compare_exact:
             exact = compute_pod_chunked(learn, weights, p.k, rows=rows, block=p.block, chunk=p.chunk,
                                         runner=runner)

@@ -163,6 +163,7 @@ def test_run_pod_reports_memory_and_randomized_error(memmap_field):
     assert basis.k == 4 and Y_learn.shape == (4, 40) and Y_test.shape == (4, 10)
     assert m["pod_peak_rss_mb"] >= m["pod_start_rss_mb"] > 0
     assert m["pod_rand_eig_rel_err_max"] < 1e-8  # rank 12 <= k + oversampling
+    assert m["pod_rand_ritz_gap"] < 1e-8  # the Ritz values see the rank: past it, rounding
 
 
 @pytest.mark.parametrize("change, key", [
