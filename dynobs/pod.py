@@ -263,10 +263,21 @@ def modes_from_gram(K: np.ndarray, k: int, n_keep: int | None = None) -> tuple[n
     return lam, V[:, :k] / np.sqrt(m * lam[:k])  # step 3: Phi = X T
 
 
-def fix_signs(Phi: np.ndarray) -> np.ndarray:
-    """Step 4 of :func:`compute_pod`: each mode's entry of largest magnitude made positive (in place)."""
-    idx = np.argmax(np.abs(Phi), axis=0)
-    Phi *= np.sign(Phi[idx, np.arange(Phi.shape[1])])
+def fix_signs(Phi: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """Step 4 of :func:`compute_pod`: each mode's entry of largest magnitude made positive (in place).
+
+    The entry is searched ``chunk`` rows at a time (no copy of ``Phi``); of equal magnitudes the
+    first wins, as in one ``argmax`` over the whole column.
+    """
+    cols = np.arange(Phi.shape[1])
+    best, sign = np.full(Phi.shape[1], -1.0), np.ones(Phi.shape[1])
+    for i in range(0, Phi.shape[0], chunk):
+        a = np.abs(Phi[i : i + chunk])
+        j = np.argmax(a, axis=0)
+        new = a[j, cols] > best
+        best[new] = a[j, cols][new]
+        sign[new] = np.sign(Phi[i + j[new], cols[new]])
+    Phi *= sign
     return Phi
 
 

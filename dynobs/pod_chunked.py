@@ -397,15 +397,23 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
     l = min(k + oversampling, m)
     cols = _slices(n_space, block)
     seeds = dict(zip((c.start for c in cols), rng.integers(0, 2**63 - 1, size=len(cols)).tolist()))
-    parts = _space_pass(runner, sketch_task, source, rows, n_space, block, space_major,
-                        lambda c: (sw[c], seeds[c.start], l, chunk, finder), progress)
-    Y = sum(p[0] for p in parts)
-    trace = sum(p[1] for p in parts) / m
-    del parts
+    Y, energy = np.zeros((m, l)), [0.0]
+
+    def add_sketch(c: slice, part: tuple[np.ndarray, float]) -> None:  # summed as each batch returns
+        Y[...] += part[0]
+        energy[0] += part[1]
+
+    def add(c: slice, part: np.ndarray) -> None:
+        Y[...] += part
+
+    _space_pass(runner, sketch_task, source, rows, n_space, block, space_major,
+                lambda c: (sw[c], seeds[c.start], l, chunk, finder), progress, collect=add_sketch)
+    trace = energy[0] / m
     for _ in range(power_iterations):
         Q = np.linalg.qr(Y)[0]
-        Y = sum(_space_pass(runner, power_task, source, rows, n_space, block, space_major,
-                            lambda c: (sw[c], Q, chunk, finder), progress))
+        Y[...] = 0.0
+        _space_pass(runner, power_task, source, rows, n_space, block, space_major,
+                    lambda c: (sw[c], Q, chunk, finder), progress, collect=add)
     Q = np.linalg.qr(Y)[0]
     P = np.empty((n_space, l), kept)  # A Q
     G = np.zeros((l, l))
