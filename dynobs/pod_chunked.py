@@ -42,6 +42,7 @@ Halko, Martinsson & Tropp, SIAM Review 53 (2011), "Finding structure with random
 from __future__ import annotations
 
 import logging
+import mmap
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -415,7 +416,10 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
         _space_pass(runner, power_task, source, rows, n_space, block, space_major,
                     lambda c: (sw[c], Q, chunk, finder), progress, collect=add)
     Q = np.linalg.qr(Y)[0]
-    P = np.empty((n_space, l), kept)  # A Q
+    # A Q in an anonymous mapping, so that its pages can be given back as the modes are formed
+    row = l * np.dtype(kept).itemsize
+    area = mmap.mmap(-1, max(n_space * row, 1))
+    P = np.frombuffer(area, dtype=kept, count=n_space * l).reshape(n_space, l)
     G = np.zeros((l, l))
 
     def keep(c: slice, part: tuple[np.ndarray, np.ndarray]) -> None:
@@ -432,9 +436,16 @@ def randomized_pod(snapshots: Any, weights: np.ndarray, k: int, *, rng: np.rando
         raise ValueError(f"pod.k={k} exceeds the numerical rank of the snapshots (Ritz value {k} is "
                          f"{lam[k - 1]:.3g} against {lam[0]:.3g} for the first); lower pod.k")
     R = U[:, :k] / np.sqrt(m * lam[:k])
-    Phi = P[:, :k] if kept == np.float64 else np.empty((n_space, k))
-    for c in _slices(n_space, 8192):  # Phi = W^{-1/2} P R (in place in P's first k columns if float64)
+    Phi = np.empty((n_space, k))  # its pages are taken as P's are given back
+    given = 0
+    for c in _slices(n_space, 8192):  # Phi = W^{-1/2} P R
         Phi[c] = (P[c].astype(np.float64, copy=False) @ R) / sw[c, None]
+        done = c.stop * row // mmap.PAGESIZE * mmap.PAGESIZE
+        if hasattr(area, "madvise") and done > given:  # Linux: those rows of A Q are not read again
+            area.madvise(mmap.MADV_DONTNEED, given, done - given)
+            given = done
+    del P
+    area.close()
     return POD(fix_signs(Phi), lam, weights, total_energy=float(trace))
 
 
