@@ -232,6 +232,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--skip", default="", help="comma-separated: inmem, exact, randomized")
     ap.add_argument("--keep", action="store_true", help="keep the store (deleted at the end otherwise)")
+    ap.add_argument("--exact-from", help="with --skip exact: the exact run's result (ooc_results/exact.json) of "
+                    "an earlier run on the same store, to compare with (its time, eigenvalues; no modes)")
     ap.add_argument("--worker")
     ap.add_argument("--store")
     ap.add_argument("--weights")
@@ -272,6 +274,12 @@ def main(argv: list[str] | None = None) -> None:
         print(f"    {label}: {r.get('seconds', float('nan')):.1f} s, CPU {r.get('cpu_seconds', float('nan')):.1f} s, "
               f"peak RSS {r.get('peak_rss_mb', 0):.0f} MB, disk read {r.get('disk_read_gb', float('nan')):.1f} GB, "
               f"status {r.get('status')}, load {r['load_after']:.2f}", flush=True)
+    if "exact" in skip and a.exact_from:
+        r = json.loads(Path(a.exact_from).read_text())
+        r.update(status="ok", name="exact", opts=dict(base), modes_path=None)
+        res["exact"] = r
+        print(f"  exact: from {a.exact_from} (an earlier run): {r['seconds']:.1f} s, CPU {r['cpu_seconds']:.1f} s, "
+              f"load {r.get('load_avg', float('nan')):.2f} at its end", flush=True)
     report(res, case, np.load(lpath), np.load(wpath))
     for line in cm.machine_lines():
         print(line)
@@ -314,10 +322,11 @@ def report(res: dict, case: Case, lam_exact: np.ndarray, w: np.ndarray) -> None:
             e_an = float(np.max(np.abs(lr - lam[:k]) / lam[:k]))
         if ex and r["name"] == "randomized" and ex["n_space"] == n:
             e_ex = float(np.max(np.abs(lr - le) / le))
-            Me, Mr = np.load(ex["modes_path"]), np.load(r["modes_path"])
-            sw = np.sqrt(w[:n]).astype(np.float32)[:, None]  # float32: the angles are ~1e-4
-            s = np.linalg.svd((Me * sw).T @ (Mr * sw), compute_uv=False)
-            sin = float(np.sqrt(max(0.0, 1 - s.min() ** 2)))
+            if ex.get("modes_path"):
+                Me, Mr = np.load(ex["modes_path"]), np.load(r["modes_path"])
+                sw = np.sqrt(w[:n]).astype(np.float32)[:, None]  # float32: the angles are ~1e-4
+                s = np.linalg.svd((Me * sw).T @ (Mr * sw), compute_uv=False)
+                sin = float(np.sqrt(max(0.0, 1 - s.min() ** 2)))
             w_ratio, c_ratio = r["seconds"] / ex["seconds"], r["cpu_seconds"] / ex["cpu_seconds"]
         if r["name"] == "randomized":
             ritz_gap[lab] = r["eigenvalues"][l - 1] / r["eigenvalues"][k - 1]
