@@ -277,6 +277,7 @@ def main(argv: list[str] | None = None) -> None:
     if "exact" in skip and a.exact_from:
         r = json.loads(Path(a.exact_from).read_text())
         r.update(status="ok", name="exact", opts=dict(base), modes_path=None)
+        r.setdefault("peak_rss_mb", float("nan"))  # measured by the parent of that run
         res["exact"] = r
         print(f"  exact: from {a.exact_from} (an earlier run): {r['seconds']:.1f} s, CPU {r['cpu_seconds']:.1f} s, "
               f"load {r.get('load_avg', float('nan')):.2f} at its end", flush=True)
