@@ -205,7 +205,7 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
         if window is None:
             X = np.asarray(learn.snapshot_data[idx]).T  # (n_space, n_snap_pod)
             with progress(X.shape[0], "POD X^T W X", unit="pt", enabled=cfg.progress, leave=False) as bar:
-                basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, n_keep=n_keep,
+                basis = pod_mod.compute_pod(X, learn.weights, p.k, chunk=p.chunk, block=p.block, n_keep=n_keep,
                                             progress=bar.update)
             del X
             return PODResult(basis, pod_mod.project(basis, learn.snapshots),  # Eq. (4.2a)
@@ -223,7 +223,8 @@ def get_pod(cfg: RunConfig, plan: Plan, learn: Dataset, test: Dataset, cache_roo
         key["window"] = [int(i) for i in window.mask.nonzero()[0][[0, -1]]]
         key["control_window"] = None if window_range is None else list(window_range)
     key.update({"n_snap_pod": p.n_snap_pod, "dt": p.dt, "t_start": p.t_start, "chunk": p.chunk, "format": POD_FORMAT,
-                **(pod_run.cache_key(p) if window is None else {})})
+                **(pod_run.cache_key(p) if window is None else {}),
+                **({} if p.block == type(p)().block else {"block": p.block})})  # the order of the Gram's sums
     name = "pod" if window is None else "pod-control"
     weights = learn.weights if window is None else window.weights
     pr = cached_pod(cache_root / "pod" / f"{name}-{config_hash(key)}", key, compute, weights, p.k)
