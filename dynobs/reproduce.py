@@ -30,6 +30,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from .sweep_jobs import die_with_parent
 from .tracking.report import control_numbers, observer_numbers, stability_numbers, sweep_numbers, write_report
 
 #: name -> (multirun?, overrides); the order is the paper's
@@ -57,7 +58,8 @@ def start_step(name: str, multirun: bool, overrides: list[str], out: Path, commo
     cmd = [sys.executable, "-m", "dynobs.run", *(["-m"] if multirun else []), *overrides, *common, f"{key}={d}"]
     print(f"== {name}: {' '.join(cmd[2:])}  (log: {out / (name + '.log')})", flush=True)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, encoding="utf-8",
-                            errors="replace", env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
+                            errors="replace", env={**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"},
+                            preexec_fn=die_with_parent)  # noqa: PLW1509 - a killed reproduction leaves no step running
 
     def forward() -> None:
         with open(out / f"{name}.log", "w", encoding="utf-8") as log:

@@ -119,7 +119,7 @@ def job_command(overrides: list[str], hydra_overrides: list[str], job_dir: Path)
             f"hydra.run.dir={_quote(str(Path(job_dir).resolve()))}"]
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
+def die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
     """Ask the kernel for SIGTERM when the parent ends (Linux); a no-op elsewhere."""
     if sys.platform.startswith("linux"):
         try:
@@ -131,7 +131,7 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
 def end_with_parent() -> None:
     """This process gets SIGTERM when its parent dies (a launcher's worker whose sweep was killed)."""
     parent = os.getppid()
-    _die_with_parent()
+    die_with_parent()
     if os.getppid() != parent:  # the parent died before the request
         os.kill(os.getpid(), signal.SIGTERM)
 
@@ -153,7 +153,7 @@ def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_plann
     if fork and cmd[1:3] == ["-m", "dynobs.run"]:
         return _run_forked(cmd[3:], cwd=cwd, job=f"{num}/{n_planned}")
     env = {**os.environ, CHILD_ENV: f"{num}/{n_planned}"}
-    proc = subprocess.Popen(cmd, cwd=cwd, env=env, preexec_fn=_die_with_parent)  # noqa: PLW1509
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, preexec_fn=die_with_parent)  # noqa: PLW1509
     try:
         return proc.wait()
     except BaseException:
@@ -178,7 +178,7 @@ def _run_forked(args: list[str], *, cwd: str | Path | None, job: str) -> int:
     if pid == 0:  # pragma: no cover - the job (its coverage is that of dynobs.run)
         code = 1
         try:
-            _die_with_parent()
+            die_with_parent()
             os.environ[CHILD_ENV] = job
             if cwd is not None:
                 os.chdir(cwd)
