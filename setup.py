@@ -12,7 +12,8 @@ from setuptools import find_namespace_packages, find_packages, setup
 GROUPS = ["dynobs.conf." + g for g in find_namespace_packages(where="conf") if g.split(".")[0] != "sweep"]
 
 setup(
-    packages=[*find_packages(include=["dynobs", "dynobs.*"]), "dynobs.conf", *GROUPS, "dynobs.conf.sweep"],
+    packages=[*find_packages(include=["dynobs", "dynobs.*"]), "dynobs.conf", *GROUPS, "dynobs.conf.sweep",
+              "hydra_plugins.dynobs_sweeper"],  # the sweeper (Hydra finds plugins in that namespace only)
     package_dir={"dynobs.conf": "conf", "dynobs.conf.sweep": "sweeps"},
     include_package_data=False,  # the yaml files below, nothing else
     package_data={"dynobs.conf": ["*.yaml"], **{g: ["*.yaml"] for g in [*GROUPS, "dynobs.conf.sweep"]}},

@@ -17,6 +17,7 @@ defaults:
   # per-flow settings of an experiment (conf/solver_experiment/<solver>_<experiment>.yaml), if any
   - optional solver_experiment: ${solver}_${experiment}
   - override hydra/launcher: local
+  - override hydra/sweeper: dynobs
   - _self_
 
 hydra:

@@ -101,9 +101,16 @@ class RunConfig:
 
 
 def register_configs() -> None:
-    """Register the schemas in Hydra's ConfigStore (idempotent)."""
+    """Register the schemas in Hydra's ConfigStore, and dynobs's sweeper (``hydra/sweeper:
+    dynobs``) with Hydra's plugins (idempotent). Hydra scans the ``hydra_plugins`` package for
+    plugins, but not the part of it an editable install maps from the source tree."""
     from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins
 
+    plugins = Plugins.instance()  # first: its scan re-executes the modules of Hydra's own plugins
+    from hydra_plugins.dynobs_sweeper import DynobsSweeper  # stores its config in the ConfigStore
+
+    plugins.register(DynobsSweeper)
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
     for name in REGISTRY:

@@ -29,7 +29,8 @@ def _interrupted_at_start(signum, frame) -> None:  # noqa: ARG001
 if __name__ == "__main__":  # Ctrl-C while the modules below load: one line (main() restores Python's handler)
     signal.signal(signal.SIGINT, _interrupted_at_start)
 
-import json  # noqa: E402
+import functools  # noqa: E402
+import json
 import logging
 import os
 import secrets
@@ -242,22 +243,32 @@ def _job(dcfg) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from .sweep_jobs import child_job, record_config_error
-    from .tracking.tables import json_value
-
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     if hc.mode == RunMode.MULTIRUN:  # each job of a sweep runs in a process of its own
         from .sweep_jobs import run_sweep_job
 
-        return run_sweep_job(hc, run_dir, Path(str(dcfg.tracking.results_table)))
+        return run_sweep_job(hc, run_dir, Path(str(dcfg.tracking.results_table)),
+                             run_composed=functools.partial(run_composed, dcfg))
+    return run_composed(dcfg, run_dir, list(hc.overrides.task))
+
+
+def run_composed(dcfg, run_dir: Path, overrides: list[str]) -> float | None:
+    """Run the composed config ``dcfg`` into ``run_dir`` with the console and exit codes of a run.
+
+    A lone run calls it in Hydra's job; a sweep's job calls it in its own process, forked
+    from the launcher's worker with the job's config the worker composed.
+    """
+    from .sweep_jobs import child_job, record_config_error
+    from .tracking.tables import json_value
+
     in_sweep = child_job() is not None
     try:
-        metrics = execute(dcfg, run_dir, list(hc.overrides.task))
+        metrics = execute(dcfg, run_dir, overrides)
     except ConfigError as exc:
         print(f"config error: {exc}", file=sys.stderr)
         if in_sweep:  # the sweep lists the job with its error
-            record_config_error(run_dir, list(hc.overrides.task), f"config error: {exc}")
+            record_config_error(run_dir, overrides, f"config error: {exc}")
         else:
             shutil.rmtree(run_dir, ignore_errors=True)
         raise SystemExit(2) from None

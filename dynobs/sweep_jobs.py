@@ -7,17 +7,19 @@ overrides, the swept keys, the Hydra overrides the jobs share and the working di
 Aggregation counts the planned jobs that never started; ``python -m dynobs.sweep <dir>
 --resume`` runs the missing ones from it.
 
-Each job of a multirun runs ``python -m dynobs.run <its overrides> hydra.run.dir=<job
-dir>`` in a child process (:func:`run_job_process`; on Linux a fork of the launcher's worker,
-which has imported what a job needs once): a job that dies (the OOM killer, a
-segfault) takes only itself down, never the launcher's worker nor the other jobs; the
-child ends with its parent (Linux ``PR_SET_PDEATHSIG``), so a killed sweep leaves no
-orphan computing.
+Each job of a multirun runs in a child process (:func:`run_job_process`): on Linux a fork
+of the launcher's worker, which has imported what a job needs once and runs the config its
+Hydra composed for the job; elsewhere (or with ``DYNOBS_JOB_START=spawn``) a new
+interpreter running ``python -m dynobs.run <its overrides> hydra.run.dir=<job dir>``, the
+command ``--resume`` also runs. A job that dies (the OOM killer, a segfault) takes only
+itself down, never the launcher's worker nor the other jobs; the child ends with its
+parent (Linux ``PR_SET_PDEATHSIG``), so a killed sweep leaves no orphan computing.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import itertools
 import json
 import os
@@ -27,7 +29,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from .data.atomic import write_json_atomic
 
@@ -141,17 +143,19 @@ _JOB_MODULES = ("dynobs.run", "dynobs.tasks", "dynobs.stages", "dynobs.tracking.
                 "dynobs.solver.ginzburg_landau")
 
 
-def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_planned: int) -> int:
+def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_planned: int,
+                    run_composed: Callable[[], Any] | None = None) -> int:
     """Run one job's command in a child process that ends with this one; its exit code (negative: a signal).
 
     On Linux the child is a fork of this worker, which has imported what a job needs once
-    (:data:`_JOB_MODULES`), so a job costs its own work and not an interpreter's start;
-    elsewhere, or with ``DYNOBS_JOB_START=spawn`` in the environment, it is a new
-    interpreter running ``cmd``.
+    (:data:`_JOB_MODULES`), so a job costs its own work and not an interpreter's start; with
+    ``run_composed`` (the job's run of the config the worker's Hydra composed for it) the
+    fork calls it instead of composing the same config again from ``cmd``. Elsewhere, or
+    with ``DYNOBS_JOB_START=spawn`` in the environment, it is a new interpreter running ``cmd``.
     """
     fork = os.environ.get(START_ENV, "fork" if sys.platform.startswith("linux") else "spawn") == "fork"
     if fork and cmd[1:3] == ["-m", "dynobs.run"]:
-        return _run_forked(cmd[3:], cwd=cwd, job=f"{num}/{n_planned}")
+        return _run_forked(cmd[3:], cwd=cwd, job=f"{num}/{n_planned}", run_composed=run_composed)
     env = {**os.environ, CHILD_ENV: f"{num}/{n_planned}"}
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, preexec_fn=die_with_parent)  # noqa: PLW1509
     try:
@@ -165,8 +169,10 @@ def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_plann
         raise
 
 
-def _run_forked(args: list[str], *, cwd: str | Path | None, job: str) -> int:
-    """``python -m dynobs.run <args>`` as a fork of this process; its exit code (negative: a signal)."""
+def _run_forked(args: list[str], *, cwd: str | Path | None, job: str,
+                run_composed: Callable[[], Any] | None = None) -> int:
+    """``python -m dynobs.run <args>`` (or ``run_composed()``) in a fork of this process; its exit
+    code (negative: a signal)."""
     import importlib
 
     for name in _JOB_MODULES:
@@ -184,11 +190,15 @@ def _run_forked(args: list[str], *, cwd: str | Path | None, job: str) -> int:
                 os.chdir(cwd)
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
             signal.signal(signal.SIGINT, signal.default_int_handler)
-            from hydra.core.global_hydra import GlobalHydra
+            if run_composed is not None:
+                run_composed()
+            else:
+                from hydra.core.global_hydra import GlobalHydra
 
-            GlobalHydra.instance().clear()  # the worker's Hydra is not the job's
-            sys.argv = ["dynobs.run", *args]
-            runpy.run_module("dynobs.run", run_name="__main__", alter_sys=True)  # as python -m dynobs.run
+                GlobalHydra.instance().clear()  # the worker's Hydra is not the job's
+                sys.argv = ["dynobs.run", *args]
+                sys.modules.pop("dynobs.run", None)  # runpy runs it afresh as __main__, as -m does
+                runpy.run_module("dynobs.run", run_name="__main__", alter_sys=True)
             code = 0
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
@@ -299,12 +309,14 @@ def settle_job(run_dir: Path, rc: int, stem: Path | None) -> dict:
     return metrics
 
 
-def run_sweep_job(hc: Any, run_dir: Path, stem: Path | None) -> float | None:
+def run_sweep_job(hc: Any, run_dir: Path, stem: Path | None,
+                  run_composed: Callable[[Path, list[str]], Any] | None = None) -> float | None:
     """One job of a multirun (called in the launcher's worker): its own run in a child process.
 
     Prints a line when the job starts (its number among the planned jobs, the point it
     computes) and when it ends (its status); never raises for the job's failure, so the
-    other jobs go on.
+    other jobs go on. ``run_composed(run_dir, overrides)`` runs the job's config as the
+    worker composed it (:func:`dynobs.run.run_composed`), for a forked child.
     """
     end_with_parent()
     sweep_dir = Path(str(hc.sweep.dir))
@@ -316,20 +328,23 @@ def run_sweep_job(hc: Any, run_dir: Path, stem: Path | None) -> float | None:
     num = int(hc.job.num)
     n_planned = len(record["planned"]) if record else 0
     hydra_overrides = record["hydra_overrides"] if record else shared_hydra_overrides(list(hc.overrides.hydra))
+    here = None if run_composed is None else functools.partial(run_composed, run_dir, overrides)
     metrics = run_planned_job(overrides, hydra_overrides, run_dir, num=num, n_planned=n_planned,
-                              swept=record["swept"] if record else [], stem=stem, cwd=None)
+                              swept=record["swept"] if record else [], stem=stem, cwd=None, run_composed=here)
     fit = metrics.get("fit_energy")
     return fit if isinstance(fit, (int, float)) else None
 
 
 def run_planned_job(overrides: list[str], hydra_overrides: list[str], run_dir: Path, *, num: int,
-                    n_planned: int, swept: list[str], stem: Path | None, cwd: str | Path | None) -> dict:
+                    n_planned: int, swept: list[str], stem: Path | None, cwd: str | Path | None,
+                    run_composed: Callable[[], Any] | None = None) -> dict:
     """Run one planned job in its child process, with a console line at its start and end; its metrics."""
     label = point_label(overrides, swept)
     counter = f"[job {num + 1}/{n_planned or '?'}]"
     print(f"{counter} started: {label}  ({run_dir})", flush=True)
     t0 = time.perf_counter()
-    rc = run_job_process(job_command(overrides, hydra_overrides, run_dir), cwd=cwd, num=num, n_planned=n_planned)
+    rc = run_job_process(job_command(overrides, hydra_overrides, run_dir), cwd=cwd, num=num, n_planned=n_planned,
+                         run_composed=run_composed)
     metrics = settle_job(run_dir, rc, stem)
     status = metrics.get("status", "?")
     tail = f": {metrics.get('error')}" if status != "ok" and metrics.get("error") else ""

@@ -294,3 +294,17 @@ def test_import_dynobs_stays_light():
             "if m in sys.modules]; assert not heavy, heavy; assert callable(dynobs.load_observer)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.parametrize("overrides", [[], ["solver=ginzburg_landau"], CTL_OVERRIDES,
+                                       ["experiment=compare_gl"], ["solver=ginzburg_landau", "control.window=[1,2]"]])
+def test_the_config_text_of_a_file_is_that_of_the_structured_config(overrides):
+    """observer.nc / controller.nc carry the typed config as the YAML OmegaConf writes for it."""
+    from omegaconf import OmegaConf
+
+    from tests.conftest import compose
+
+    from dynobs.tracking.exports import config_yaml
+
+    cfg = OmegaConf.to_object(compose(overrides))
+    assert config_yaml(cfg) == OmegaConf.to_yaml(OmegaConf.structured(cfg))

@@ -200,3 +200,28 @@ def test_a_multirun_ended_by_an_error_is_aggregated_and_says_how_to_resume(tmp_p
     assert hint is not None and f"python -m dynobs.sweep {tmp_path} --resume" in hint
     assert (tmp_path / "summary.csv").exists() and "never-started" in set(pd.read_csv(tmp_path / "results.csv")["status"])
     assert callbacks.aggregate_unfinished() is None  # once
+
+
+def test_a_sweep_is_checked_on_a_covering_set_of_its_jobs(monkeypatch):
+    """Before the first job, every value of every swept key is composed once, not every job."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra_plugins.dynobs_sweeper import DynobsSweeper
+
+    composed = []
+    monkeypatch.setattr(BasicSweeper, "validate_batch_is_legal", lambda self, batch: composed.extend(batch))
+    jobs, _ = plan_jobs(["solver=ginzburg_landau", "pod.k=4,6,8"], {"ident.section": "range(0,4)"})
+    sweeper = DynobsSweeper(max_batch_size=None)
+    sweeper.validate_batch_is_legal(jobs)
+    assert len(jobs) == 12 and len(composed) == 3 + 4 - 1
+    assert {o for job in composed for o in job} == {o for job in jobs for o in job}
+    sweeper.validate_batch_is_legal(jobs)  # a second batch of the same sweep: nothing new to compose
+    assert len(composed) == 6
+
+
+def test_a_bad_value_anywhere_in_a_sweep_is_refused_before_any_job(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "dynobs.run", "-m", "solver=ginzburg_landau", "pod.k=4,6,abc",
+                        "ident.section=0,1", f"hydra.sweep.dir={tmp_path / 'sw'}"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert "pod.k" in r.stderr and "abc" in r.stderr
+    assert not any(p.name.isdigit() for p in (tmp_path / "sw").glob("*"))

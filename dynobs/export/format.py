@@ -198,13 +198,16 @@ def _attr(v: Any) -> Any:
 
 
 def warm_up() -> None:
-    """Import what :func:`write` uses and let xarray look up its array types once (the first
-    Dataset of a process imports dask, when installed, to know its arrays): a sweep's worker,
-    which forks a process per job, pays this once instead of in every job."""
-    import h5netcdf  # noqa: F401  (the ENGINE)
+    """Write a one-value file once, so that what :func:`write` imports on its first call is
+    imported (the engine; xarray's first Dataset imports dask, when installed, to know its
+    arrays, and its writer looks for dask's distributed scheduler): a sweep's worker, which
+    forks a process per job, pays this once instead of in every job."""
+    import tempfile
+
     import xarray as xr
 
-    xr.Dataset({"warm": ("i", np.zeros(1))})
+    with tempfile.TemporaryDirectory(prefix="dynobs-warm-") as tmp:
+        xr.Dataset({"warm": ("i", np.zeros(1))}).to_netcdf(Path(tmp) / "warm.nc", engine=ENGINE)
 
 
 def write(c: Contents, path: Path | str) -> Path:

@@ -5,6 +5,7 @@ Called by :mod:`dynobs.tracking.artefacts` after every observer and control run.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,10 +22,11 @@ if TYPE_CHECKING:
 
 
 def config_yaml(cfg: RunConfig) -> str:
-    """The run's typed config as YAML text."""
+    """The run's typed config as YAML text (that of ``OmegaConf.structured(cfg)``, without
+    validating the checked config against its schema again)."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    return OmegaConf.to_yaml(dataclasses.asdict(cfg))
 
 
 def _common_attrs(cfg: RunConfig, units: str) -> dict:
