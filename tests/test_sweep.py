@@ -225,3 +225,23 @@ def test_a_bad_value_anywhere_in_a_sweep_is_refused_before_any_job(tmp_path):
     assert r.returncode == 2, r.stderr
     assert "pod.k" in r.stderr and "abc" in r.stderr
     assert not any(p.name.isdigit() for p in (tmp_path / "sw").glob("*"))
+
+
+def test_a_sweep_job_gives_the_lone_run_s_numbers_and_records_its_own_config_error(tmp_path):
+    """A job runs, in its forked process, the config its worker composed: the same FIT_E, bit for bit,
+    as the same overrides run alone; a job whose config cannot run is listed with its error, the other
+    goes on."""
+    env = {**os.environ, "DYNOBS_CACHE_DIR": str(tmp_path / "cache")}
+    gl = ["solver=ginzburg_landau", "tracking.figures=false", "progress=false"]
+    lone = subprocess.run([sys.executable, "-m", "dynobs.run", *gl, "pod.k=8", f"hydra.run.dir={tmp_path / 'lone'}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert lone.returncode == 0, lone.stderr
+    sweep = subprocess.run([sys.executable, "-m", "dynobs.run", "-m", *gl, "pod.k=8,-3",
+                            f"hydra.sweep.dir={tmp_path / 'sw'}"], cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=300)
+    assert sweep.returncode == 0, sweep.stderr
+    ok = json.loads((tmp_path / "sw" / "0" / "metrics.json").read_text())
+    bad = json.loads((tmp_path / "sw" / "1" / "metrics.json").read_text())
+    assert ok["fit_energy"] == json.loads((tmp_path / "lone" / "metrics.json").read_text())["fit_energy"]
+    assert bad["status"] == "failed" and "pod.k" in bad["error"]
+    assert "[job 2/2] failed" in sweep.stdout

@@ -219,7 +219,9 @@ def compare_recording(cfg: RunConfig, res: CompareResult, path: Path, ident: Ide
                     title += " · clipped: " + ", ".join(f"{n} ↑ {peaks[q][n]:.0e}" for n in wild)
                 views.append(series_view(title, ents, n_range, timeline=rec.timeline, legend=q == "energy",
                                          y_range=y_range))
-            tabs.append(rrb.Vertical(*views, name=tab))
+            # the E view, with the legend, taller than the others: every entry of the legend shows at 1280 x 800
+            shares = [0.7] + [2.2 if q == "energy" else 1.0 for q in quantities]
+            tabs.append(rrb.Vertical(*views, row_shares=shares, name=tab))
         time_col = rrb.Tabs(*tabs, name="testing run")
         text = {"compare/summary": ("FITs", records_markdown(
                     [{"estimator": r.get("estimator"), "E %": r.get("fit_energy"), "y₁ %": r.get("fit_y1"),
