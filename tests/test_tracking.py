@@ -531,3 +531,43 @@ def test_screenshot_tool_serves_each_selected_recording_alone_and_prints_each_pn
                      on_saved=on_saved)
     assert served == [files, [files[0]], [files[2]]]  # all together, then each selected one alone
     assert printed == ["sweep.png", "sweep_sweep-x.png", "sweep_1-def.png"]
+
+
+class _Comparison:
+    """What the compare recording's tabs read of a comparison: estimators, their kinds and figures."""
+
+    FIGURES = {13: ["observer", "galerkin"], 14: ["observer", "lse_d"],
+               15: ["observer", "lse_c", "lse_d", "lse_e", "lse_f_caption", "lse_f_text"]}
+
+    def __init__(self, kinds: dict[str, str]) -> None:
+        from types import SimpleNamespace
+
+        self.validations = dict.fromkeys(kinds)
+        self.configs = {n: SimpleNamespace(kind=k) for n, k in kinds.items()}
+
+    def pick(self, kind, layout=None):
+        return "observer" if "observer" in self.validations else None
+
+    def figure_estimators(self, fig):
+        return self.FIGURES[fig]
+
+
+@pytest.mark.parametrize("names", [
+    # the paper grid's comparison: 15 estimators
+    ["observer", "galerkin", "lse_c", "lse_d", "lse_e", "lse_f_caption", "lse_f_text", "lse_d_all_modes", "lse_s",
+     "lse_delay_s", "observer_two", "observer_two_near", "lse_three", "observer_three", "true_kalman"],
+    # Ginzburg–Landau's: 5
+    ["observer", "galerkin", "lse_s", "lse_delay_s", "true_kalman"]])
+def test_the_comparison_tabs_show_every_estimator_with_the_observer_and_a_legend_that_fits(names) -> None:
+    from dynobs.tracking.recordings.compare import TAB_ESTIMATORS, _groups
+
+    kind = {"galerkin": "galerkin_kalman", "true_kalman": "true_kalman"}
+    res = _Comparison({n: kind.get(n, "observer" if n.startswith("observer") else "lse") for n in names})
+    tabs = _groups(res)
+    assert {n for members in tabs.values() for n in members} == set(names)
+    for tab, members in tabs.items():
+        assert members[0] == "observer" and len(members) - 1 <= TAB_ESTIMATORS, tab
+    if len(names) == 5:
+        assert list(tabs) == ["Fig. 13", "other estimators"]
+    else:
+        assert list(tabs) == ["Fig. 13", "Fig. 14", "Fig. 15", "LSE", "observers", "Kalman"]

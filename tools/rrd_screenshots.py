@@ -254,5 +254,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _terminated(signum, frame):  # noqa: ARG001
+    raise SystemExit(128 + signum)  # through the ``finally`` blocks that stop the viewer's server
+
+
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, _terminated)  # e.g. from ``timeout``: the Rerun server ends too
     sys.exit(main())

@@ -3,8 +3,9 @@
 Layout, three columns:
 
 - **time series of the testing run** on the whole record, one tab per group of
-  estimators (those of Figure 13, of Figure 14, the others, each with the observer,
-  a tab only where it has some): s, then E, y₁, y₁₀ and y₂₀ of the simulation (black)
+  estimators (those of Figures 13, 14 and 15, then the others in one tab, or one per
+  kind when they are more than :data:`TAB_ESTIMATORS`; each with the observer, a tab
+  only where it has some): s, then E (taller, with the legend), y₁, y₁₀ and y₂₀ of the simulation (black)
   and of the tab's estimators (one colour each, the same everywhere; the observer
   wider, so that an estimator on top of it does not hide it). A view whose estimator
   goes beyond ``CLIP_FACTOR`` times the simulation's largest value (the Galerkin
@@ -155,20 +156,39 @@ def claims_markdown(claims: list) -> str:
     return "\n".join(lines)
 
 
+#: at most this many estimators besides the observer in one tab: with the simulation, every entry
+#: of the E view's legend shows at 1280 x 800
+TAB_ESTIMATORS = 5
+#: a tab of the estimators of one kind not in a figure
+KIND_TABS = {"observer": "observers", "lse": "LSE", "galerkin_kalman": "Galerkin", "true_kalman": "Kalman"}
+
+
 def _groups(res: CompareResult) -> dict[str, list[str]]:
-    """Tab name -> estimators: Figure 13's, Figure 14's, then the rest (each with the observer), no empty tab."""
+    """Tab name -> estimators (each tab with the observer): Figures 13, 14 and 15, then the rest in one
+    tab, or one tab per kind (in chunks of :data:`TAB_ESTIMATORS`) when they are more; no empty tab."""
     names = list(res.validations)
     obs = res.pick("observer", "s")
+    head = [obs] if obs in names else []
     out: dict[str, list[str]] = {}
     seen = {obs}
-    for fig in (13, 14):
+    for fig in (13, 14, 15):
         members = [n for n in res.figure_estimators(fig) if n in names]
-        if len([n for n in members if n != obs]) >= 1:
+        if [n for n in members if n not in seen]:  # a figure whose estimators all have a tab adds none
             out[f"Fig. {fig}"] = members
             seen.update(members)
     rest = [n for n in names if n not in seen]
-    if rest:
-        out["other estimators" if out else "estimators"] = ([obs] if obs in names else []) + rest
+    if len(rest) <= TAB_ESTIMATORS:
+        if rest:
+            out["other estimators" if out else "estimators"] = head + rest
+        return out
+    kinds: dict[str, list[str]] = {}
+    for n in rest:
+        kinds.setdefault(res.configs[n].kind, []).append(n)
+    for kind, members in kinds.items():
+        chunks = [members[i:i + TAB_ESTIMATORS] for i in range(0, len(members), TAB_ESTIMATORS)]
+        for j, chunk in enumerate(chunks):
+            tab = KIND_TABS.get(kind, kind) + (f" {j + 1}" if len(chunks) > 1 else "")
+            out[tab] = head + chunk
     return out
 
 
