@@ -66,13 +66,19 @@ def test_estimators_that_need_the_flows_operator_are_refused_on_a_file(files, es
         prepare(compose(_file(files, "task=compare", f"+estimator=[observer,{estimator}]")))
 
 
-@pytest.mark.parametrize("learn, why", [("learn.zarr", "holds no actuator signal"),
-                                        ("learn_u.zarr", "holds an actuator signal, but closing the loop needs")])
-def test_control_on_a_file_is_refused_in_one_line_saying_what_it_lacks(files, learn, why):
+def test_control_on_a_file_without_an_actuator_signal_is_refused_in_one_line_saying_what_it_lacks(files):
     with pytest.raises(ConfigError) as exc:
-        prepare(compose(_file(files, "experiment=control", "pod.k=12", learn=learn)))
+        prepare(compose(_file(files, "experiment=control", "pod.k=12", learn="learn.zarr")))
     line = str(exc.value)
-    assert "\n" not in line and "capability 'actuator'" in line and why in line and learn in line
+    assert "\n" not in line and "capability 'actuator_signal'" in line and "learn.zarr holds no actuator signal" in line
+
+
+def test_control_on_a_file_with_an_actuator_signal_designs_only(files):
+    """The loop is not closed from a record (tests/test_control_record.py checks the design itself)."""
+    from dynobs.tasks.control import closes_loop
+
+    cfg, _, _ = prepare(compose(_file(files, "experiment=control", "pod.k=12", learn="learn_u.zarr")))
+    assert not closes_loop(cfg)
 
 
 def test_a_file_with_an_actuator_signal_round_trips_it(files):

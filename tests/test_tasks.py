@@ -70,12 +70,13 @@ def test_artefacts_read_only_metrics_the_task_declares_and_wrote(task_runs, name
     spec = SPECS[cfg.task]
     m = res.metrics
     assert not spec.undeclared(m), f"{cfg.task} writes undeclared metrics: {spec.undeclared(m)}"
-    assert spec.always <= set(m), f"{cfg.task} misses declared metrics: {sorted(spec.always - set(m))}"
+    required = spec.required(dict(m))
+    assert required <= set(m), f"{cfg.task} misses declared metrics: {sorted(required - set(m))}"
     write_artefacts(cfg, res, tmp_path)
     assert m.read, "the artefacts read no metric at all"
     assert not spec.undeclared(m.read), f"artefacts of {cfg.task} read keys no task writes: {spec.undeclared(m.read)}"
     assert m.required <= set(m), f"artefacts of {cfg.task} index keys this run did not write: {m.required - set(m)}"
-    missing = {k for k in m.read if k not in m and k in spec.always}
+    missing = {k for k in m.read if k not in m and k in required}
     assert not missing, missing
 
 

@@ -22,8 +22,11 @@ A file is a source that is read, not simulated (:data:`capabilities` is ``{"load
 ``solver.sensor_noise``, which is relative to the flow's stationary var(s)), no exact
 system, no actuator response, no full state; a task that needs one fails before any
 work, naming the capability and (:func:`why_missing`) what the file lacks. A file may hold
-an actuator signal (:func:`capabilities_of` says so), but not the actuator's impulse
-response the control task closes its loop with. The comparison task runs the estimators
+an actuator signal (capability ``actuator_signal``: :func:`capabilities_of` says so), but
+not the flow's response to the actuator, which the control task closes its loop with: on
+such a file the control task designs the controller (6.1) and its LQR and validates the
+model on the testing record, without a closed loop (:mod:`dynobs.tasks.control_record`).
+The comparison task runs the estimators
 that need only data (the identified observer, LSE from any sensors of the file:
 ``experiment=compare_file``); the Galerkin-Kalman observer and the true system's Kalman
 filter are refused, naming the capability.
@@ -133,10 +136,11 @@ def validate(cfg: Config) -> None:
 
 
 def capabilities_of(cfg: Config) -> frozenset[str]:
-    """:data:`capabilities`, plus ``"actuator"`` if the learning file holds an actuator signal (the
-    signal only: the control task also needs the actuator's response, which a file does not hold)."""
+    """:data:`capabilities`, plus ``"actuator_signal"`` if the learning file holds an actuator signal
+    (the signal only, never ``"actuator"``: closing the loop needs the flow's response to the
+    actuator, which a recorded dataset does not hold)."""
     xds = _open(cfg.path, "path")
-    return capabilities | ({"actuator"} if "actuator" in xds else set())
+    return capabilities | ({"actuator_signal"} if "actuator" in xds else set())
 
 
 def input_sensor_x(cfg: Config) -> float:
@@ -163,6 +167,9 @@ def why_missing(cfg: Config, capability: str) -> str:
             return (f"{cfg.path} holds an actuator signal, but closing the loop needs the flow's response to "
                     "the actuator (its impulse response), which a recorded dataset does not hold")
         return f"{cfg.path} holds no actuator signal (variable 'actuator') and no response to one"
+    if capability == "actuator_signal":
+        return (f"{cfg.path} holds no actuator signal (variable 'actuator'; python -m dynobs.data import "
+                "--actuator VAR puts one in)")
     return "a recorded dataset holds snapshots and sensor signals only"
 
 

@@ -16,7 +16,7 @@ References
 from __future__ import annotations
 
 from .base import (CAPABILITIES, REGISTRY, FullSystem, InputResponse, NoiseResponse, Source, TrueSystem,
-                   array_signal_names, get_source, provides, require)
+                   array_signal_names, capabilities, get_source, provides, require)
 
 __all__ = ["CAPABILITIES", "REGISTRY", "Source", "TrueSystem", "InputResponse", "NoiseResponse", "FullSystem",
-           "array_signal_names", "get_source", "provides", "require"]
+           "array_signal_names", "capabilities", "get_source", "provides", "require"]

@@ -41,7 +41,14 @@ The optional capabilities and the functions they stand for:
                     the impulse response of w over the whole domain (n, K+1), extras): the
                     operator the Galerkin model of §3 is projected from
 ``load``            ``load(cfg, role)`` -> :class:`dynobs.data.Dataset` (datasets from files)
+``actuator_signal`` its learning datasets hold the actuator signal u(n) (``sensors["u"]``)
+                    that drove them: the controller of §6 can be designed, not its loop
+                    closed (that needs ``actuator``)
 ==================  ====================================================================
+
+A capability may depend on the data a config points to (a file holds an actuator signal
+or not): such a source defines ``capabilities_of(cfg)`` -> frozenset, the capabilities of
+that config, which :func:`provides` and :func:`require` consult when given the config.
 
 A task asks for a capability with :func:`require` (a one-line error naming the task, the
 capability and the source) or :func:`provides`; it never tests a source's name or
@@ -80,6 +87,7 @@ CAPABILITIES: dict[str, str] = {
     "true_system": "the exact sampled system",
     "full_state": "the full state and operator",
     "load": "datasets read from files",
+    "actuator_signal": "a recorded actuator signal u(n) in its learning data",
 }
 
 
@@ -111,20 +119,29 @@ def get_source(name: str) -> ModuleType:
     return importlib.import_module(module)
 
 
-def provides(name: str, capability: str) -> bool:
-    """Whether the source ``name`` declares ``capability`` (one of :data:`CAPABILITIES`)."""
+def capabilities(name: str, cfg: Any = None) -> frozenset:
+    """The capabilities of the source ``name``; given its config ``cfg``, those of the data it points to
+    (``capabilities_of(cfg)`` where the source defines it, else its declared :data:`capabilities`)."""
+    source = get_source(name)
+    of = getattr(source, "capabilities_of", None)  # optional in the interface (module docstring)
+    return frozenset(of(cfg)) if of is not None and cfg is not None else frozenset(source.capabilities)
+
+
+def provides(name: str, capability: str, cfg: Any = None) -> bool:
+    """Whether the source ``name`` (with its config ``cfg``, if given) has ``capability`` (one of
+    :data:`CAPABILITIES`)."""
     if capability not in CAPABILITIES:
         raise ValueError(f"unknown capability {capability!r}; one of {sorted(CAPABILITIES)}")
-    return capability in get_source(name).capabilities
+    return capability in capabilities(name, cfg)
 
 
 def require(name: str, capability: str, needed_by: str, cfg: Any = None) -> ModuleType:
     """The source ``name`` if it declares ``capability``; else ``ValueError`` in one line naming
     what needs it (``needed_by``, e.g. ``"task=control"``), the capability and the source (and,
     given its config ``cfg``, what its data lack, if the source says: ``why_missing``)."""
-    if not provides(name, capability):
+    if not provides(name, capability, cfg):
         source = get_source(name)
-        have = sorted(source.capabilities) or ["none"]
+        have = sorted(capabilities(name, cfg)) or ["none"]
         why = getattr(source, "why_missing", None)  # optional in the interface (module docstring)
         detail = f": {why(cfg, capability)}" if why is not None and cfg is not None else ""
         raise ValueError(f"{needed_by} needs {CAPABILITIES[capability]} (capability {capability!r}), which "

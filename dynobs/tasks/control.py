@@ -8,7 +8,11 @@ control (§6):  actuator response (cached) -> learning run driven by w and a fre
                the same noise; the LQG of the true system as a reference where it is known.
 
 It needs a source with an actuator (capability ``actuator``); the LQG of the true system
-is its reference where the source has ``true_system``.
+is its reference where the source has ``true_system``. A source with a recorded actuator
+signal but not the flow's response to it (capability ``actuator_signal``: a file) gets the
+design only (:mod:`dynobs.tasks.control_record`): (6.1), the LQR and the controller, and
+the model validated on the testing record; the loop is not closed. The design both modes
+share is :mod:`dynobs.tasks.control_design`.
 
 References
 ----------
@@ -21,6 +25,7 @@ import dataclasses
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -30,20 +35,34 @@ from .. import stages as S
 from ..config import Plan, RunConfig
 from ..control import closed_loop as cl
 from ..control.excitation import excitation_signal
-from ..control.lqr import LQR, dare_residual, lqr_gain, weight_matrix
-from ..control.model import ControlModel, control_model
+from ..control.lqr import LQR
+from ..control.model import ControlModel
 from ..control.reference import exact_loop_spectral_radius, lqg_reference, reference_weight
 from ..control.window import Window, restrict_window
 from ..data import Dataset, cached_arrays, config_hash
 from ..paper import PAPER
 from ..sources import InputResponse, get_source, provides, require
-from ..validation import energy, fit_percent
-from . import metrics
+from ..validation import energy
+from . import control_record, metrics
+from .control_design import (controller_of, design_lqr, fit_energy_of, identify_control_model, model_metrics,
+                             rho_feedforward)
 
 log = logging.getLogger(__name__)
 
 PLANNED = True
 METRICS = metrics.CONTROL
+
+
+def closes_loop(cfg: RunConfig) -> bool:
+    """Whether the run closes the loop (capability ``actuator``) or designs only (``actuator_signal``);
+    raises ``ValueError`` in one line naming what the source lacks if it has neither."""
+    name = cfg.solver.name
+    if provides(name, "actuator", cfg.solver):
+        return True
+    if provides(name, "actuator_signal", cfg.solver):
+        return False
+    require(name, "actuator_signal", "task=control (the design of the controller, at least)", cfg.solver)
+    raise AssertionError("unreachable: require raises")
 
 
 def check(cfg: RunConfig, plan: Plan) -> int:
@@ -53,7 +72,8 @@ def check(cfg: RunConfig, plan: Plan) -> int:
         raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
                          "or control=lqr_cp")
     ident_mod.plan_horizons(plan.n_snap, plan.order, 2, cfg.ident)  # (6.1) from two inputs (s, u): the horizon rules
-    source = require(cfg.solver.name, "actuator", "task=control", cfg.solver)
+    closes_loop(cfg)
+    source = get_source(cfg.solver.name)
     if c.window is not None:
         lo, hi = source.snapshot_x_range(cfg.solver)
         if not lo <= c.window[0] < c.window[1] <= hi:
@@ -86,19 +106,6 @@ def get_control_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[
     learn = S.get_run(cfg, "learn-u", cfg.data.seed_learn, plan.n_learn, cache_root, G=G, u=u,
                     extra_key={"excitation": dataclasses.asdict(ex)})
     return learn, S.get_run(cfg, "test", cfg.data.seed_test, plan.n_test, cache_root, G=G)
-
-
-# ---- identification of (6.1) --------------------------------------------------------------------------
-
-
-def identify_control_model(cfg: RunConfig, plan: Plan, learn: Dataset,
-                           Y_learn: np.ndarray) -> tuple[ident_mod.StateSpace, ControlModel]:
-    """§6: the observer (6.1) identified from the inputs (s, u) to Y on the learning section."""
-    sec = plan.section
-    inputs = np.vstack([learn.s[sec], learn.sensors["u"][sec]])
-    y = Y_learn[:, sec]
-    model = ident_mod.identify(inputs, y, plan.order, cfg.ident)  # two inputs, any ident.method
-    return model, control_model(model, learn.s[sec], learn.sensors["cp"][sec], y)
 
 
 # ---- the task ------------------------------------------------------------------------------------------
@@ -152,7 +159,12 @@ class ControlResult:
         Snapshots (restricted to the window) at ``control.fields_at``.
     n0 : int
     metrics : dict
+    loop_evaluated : bool
+        True: the loop was closed (the design-only result of
+        :mod:`dynobs.tasks.control_record` says False).
     """
+
+    loop_evaluated: ClassVar[bool] = True
 
     plan: Plan
     test: Dataset
@@ -195,8 +207,11 @@ def _run_loop(ctrl: cl.Controller, test: Dataset, ir: InputResponse, win: Window
     return loop, cp, E_open, E
 
 
-def run(cfg: RunConfig, plan: Plan) -> ControlResult:
-    """§6 of [1]: the controlled observer, its LQR and the closed loop on the testing run."""
+def run(cfg: RunConfig, plan: Plan) -> ControlResult | control_record.ControlDesignResult:
+    """§6 of [1]: the controlled observer, its LQR and the closed loop on the testing run (the design
+    only, validated on the testing record, on a source without the flow's response to the actuator)."""
+    if not closes_loop(cfg):
+        return control_record.run(cfg, plan)
     c = cfg.control
     n0 = int(round(c.t_start / plan.dt))
     timer = S.StageTimer()
@@ -212,17 +227,13 @@ def run(cfg: RunConfig, plan: Plan) -> ControlResult:
     with timer("ident"):
         log.info("identification from (s, u), order %d", plan.order)
         model, cm = identify_control_model(cfg, plan, learn, pr.Y_learn)
-    m: dict = {"rho_A_s": cm.rho_A_s, "rho_A_w": cm.rho_A_w, "rho_A_identified": model.rho_raw,
-               "n_poles_stabilized": model.n_stabilized, "past_horizon": int(model.past_horizon),
-               "pod_energy_10": pr.pod.energy_fraction(10)}
+    m: dict = model_metrics(model, cm, pr)
     H_Y = pod_mod.project(pr.pod, np.asarray(win.restrict(ir.snapshots), dtype=float).T)  # (k, K+1)
     with timer("validation"):
         m.update(validate_control_model(cfg, plan, cm, test, pr.Y_test, ir, H_Y))
     with timer("lqr"):
-        Q = weight_matrix(c.objective, cm.k, cm.C_p)
-        lq = lqr_gain(cm.A_w, cm.B_u, Q, c.weight)
-        m["dare_residual"] = dare_residual(cm.A_w, cm.B_u, Q, c.weight, lq.P)
-    ctrl = cl.Controller(cm.A_s, cm.L, cm.B_u, lq.K)
+        lq, m["dare_residual"] = design_lqr(c, cm)
+    ctrl = controller_of(cm, lq)
     with timer("closed_loop"):
         log.info("closed loop on the testing run (impulse-response convolutions) from t = %g", c.t_start)
         loop, cp, E_open, E = _run_loop(ctrl, test, ir, win, n0)
@@ -233,7 +244,7 @@ def run(cfg: RunConfig, plan: Plan) -> ControlResult:
         a, b = plan.window
         m["energy_reduction_pod"] = 100.0 * (1.0 - energy(Y_cl)[a:b].mean() / energy(pr.Y_test)[a:b].mean())
         m["rho_design"] = lq.rho  # A~_w + B~_u K, the model's closed loop
-        m["rho_feedforward"] = float(np.abs(np.linalg.eigvals(ctrl.A_s + ctrl.B_u @ ctrl.K)).max())
+        m["rho_feedforward"] = rho_feedforward(ctrl)
     reference = None
     source = get_source(cfg.solver.name)
     exact = provides(cfg.solver.name, "true_system")
@@ -286,12 +297,9 @@ def validate_control_model(cfg: RunConfig, plan: Plan, cm: ControlModel, test: D
     u_val = excitation_signal(ex, plan.n_test, np.random.default_rng(ex.seed_test))
     Y_val = cl.add_response(Y_test, H_Y, u_val)
     s_val = cl.add_response(test.s, ir.signals["s"], u_val)
-    n0, (a, b) = plan.val_i0, plan.window
-    out = {}
-    for name, Y, s, u in (("fit_energy", Y_test, test.s, np.zeros(plan.n_test)),
-                          ("fit_energy_both", Y_val, s_val, u_val)):
-        Y_e = cm.estimate(s[n0:], u[n0:])  # Eq. (6.1) from Y_e = 0
-        out[name] = fit_percent(energy(Y)[a:b], energy(Y_e)[a - n0 : b - n0])  # Eq. (4.9)
+    a, b = plan.window
+    out = {"fit_energy": fit_energy_of(cm, plan, Y_test, test.s, np.zeros(plan.n_test)),
+           "fit_energy_both": fit_energy_of(cm, plan, Y_val, s_val, u_val)}
     E_u = energy(Y_val - Y_test)[a:b].mean()
     out["excitation_energy_ratio"] = float(E_u / energy(Y_test)[a:b].mean())
     return out

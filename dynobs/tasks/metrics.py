@@ -5,17 +5,24 @@ task may write is declared here by a :class:`MetricSpec`, and what every run add
 :data:`RUN_KEYS`. Tracking (recordings, figures, the report, the tables) reads these keys
 and nothing else: a test runs every task and fails if any artefact reads a key that no
 task declares or that the run did not write (``tests/test_tasks.py``).
+
+A run that cannot compute some of its task's ``always`` keys from what its source provides
+(the closed loop of the control task on a recorded flow) leaves them out and says so in two
+keys: :data:`NOT_EVALUATED`, the keys left out (space-separated), and :data:`NOT_EVALUATED_WHY`,
+one line naming what is missing. Only the keys a spec declares ``waivable`` may be left out.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 #: written by the entry for every run, whatever its task (:mod:`dynobs.run`)
 RUN_KEYS = frozenset({"status", "error", "seconds_total", "host", "pid", "pid_start", "dynobs_version",
                       "git_commit", "git_dirty"})
+#: the ``always`` keys a run left out, space-separated (only ``waivable`` ones), and why, in one line
+NOT_EVALUATED, NOT_EVALUATED_WHY = "not_evaluated", "not_evaluated_why"
 
 
 @dataclass(frozen=True)
@@ -30,25 +37,44 @@ class MetricSpec:
         Written by some runs only (by the source's capabilities, the method or the config).
     patterns : tuple of str
         Regular expressions for families of keys (e.g. one per estimator of a comparison).
+    waivable : frozenset of str
+        Keys of ``always`` that a run may leave out, listing them under :data:`NOT_EVALUATED`
+        (what its source cannot provide).
     """
 
     always: frozenset = field(default_factory=frozenset)
     optional: frozenset = field(default_factory=frozenset)
     patterns: tuple = ()
+    waivable: frozenset = field(default_factory=frozenset)
 
     def declares(self, key: str) -> bool:
         """Whether ``key`` is a metric this task may write."""
         return (key in self.always or key in self.optional or key in RUN_KEYS
+                or key in ((NOT_EVALUATED, NOT_EVALUATED_WHY) if self.waivable else ())
                 or any(re.fullmatch(p, key) for p in self.patterns))
+
+    def required(self, metrics: Mapping[str, object]) -> frozenset:
+        """The ``always`` keys that ``metrics`` must hold: all but those it lists under :data:`NOT_EVALUATED`.
+
+        Raises ``ValueError`` if it lists a key that is not ``waivable``, or lists keys without saying why.
+        """
+        left_out = frozenset(str(metrics.get(NOT_EVALUATED) or "").split())
+        bad = sorted(left_out - self.waivable)
+        if bad:
+            raise ValueError(f"metrics list {bad} under {NOT_EVALUATED!r}; only {sorted(self.waivable)} may be left out")
+        if left_out and not metrics.get(NOT_EVALUATED_WHY):
+            raise ValueError(f"metrics leave out {sorted(left_out)} without saying why ({NOT_EVALUATED_WHY!r})")
+        return self.always - left_out
 
     def undeclared(self, keys: Iterable[str]) -> list[str]:
         """The keys of ``keys`` this spec does not declare, sorted."""
         return sorted(k for k in keys if not self.declares(k))
 
 
-def spec(always: Iterable[str], optional: Iterable[str] = (), patterns: Iterable[str] = ()) -> MetricSpec:
+def spec(always: Iterable[str], optional: Iterable[str] = (), patterns: Iterable[str] = (),
+         waivable: Iterable[str] = ()) -> MetricSpec:
     """A :class:`MetricSpec` from iterables."""
-    return MetricSpec(frozenset(always), frozenset(optional), tuple(patterns))
+    return MetricSpec(frozenset(always), frozenset(optional), tuple(patterns), frozenset(waivable))
 
 
 #: written by the identification (:func:`dynobs.ident.identify`), under ``model.info``, by method and criterion
@@ -85,6 +111,10 @@ VERIFY = spec(  # the checks of dynobs.stability.verify.metrics, some switched o
 )
 
 _REDUCTIONS = ("energy_reduction", "cp_rms_reduction", "u_rms")
+#: what the closed loop gives, which needs the flow's response to the actuator (capability ``actuator``)
+CONTROL_LOOP = (*_REDUCTIONS, "energy_reduction_pod", "rho_closed_loop", "reduction", "seconds_closed_loop")
+#: the validation of (6.1) on a testing record: unforced (u = 0) and forced by u
+CONTROL_FITS = ("fit_energy", "fit_energy_both", "excitation_energy_ratio")
 CONTROL = spec(
     always=("rho_A_s", "rho_A_w", "rho_A_identified", "n_poles_stabilized", "past_horizon", "pod_energy_10",
             "fit_energy", "fit_energy_both", "excitation_energy_ratio", "dare_residual", *_REDUCTIONS,
@@ -95,6 +125,7 @@ CONTROL = spec(
               "gap_energy_reduction", "gap_cp_rms_reduction", "paper_energy_reduction", "paper_cp_rms_reduction",
               "seconds_reference", *IDENT_INFO),
     patterns=IDENT_PATTERNS,
+    waivable=(*CONTROL_LOOP, *CONTROL_FITS),  # on a recorded flow: the design only (dynobs.tasks.control_record)
 )
 
 #: the columns of the comparison table, each also written per estimator as ``<column>_<estimator>``

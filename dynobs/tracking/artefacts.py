@@ -15,6 +15,7 @@ from dynobs.sources import get_source
 from . import figures as F
 from . import recordings
 from .describe import fixed_parameters, flow_words
+from .design_only import write_control_design_artefacts
 from .exports import write_controller_file, write_observer_file
 from .report import observer_numbers, stability_numbers, sweep_numbers, write_report
 
@@ -125,6 +126,8 @@ def write_control_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
     from .figures import control as fc
     from .report import control_numbers
 
+    if not res.loop_evaluated:  # a recorded flow: the design only (dynobs.tasks.control_record)
+        return write_control_design_artefacts(cfg, res, run_dir)
     write_controller_file(cfg, res, run_dir)  # controller.nc (dynobs.tracking.exports)
     if cfg.tracking.figures:
         ref = res.reference
