@@ -167,3 +167,29 @@ def test_metrics_may_leave_out_only_waivable_keys_and_must_say_why():
     with pytest.raises(ValueError, match="without saying why"):
         CONTROL.required({NOT_EVALUATED: "energy_reduction"})
     assert CONTROL.required({}) == CONTROL.always
+
+
+def test_an_actuator_signal_imported_by_its_role_feeds_the_design(records, tmp_path):
+    """The learning run with its excitation as a plain netCDF file (another code's names), imported with
+    ``python -m dynobs.data import ... --actuator VAR``: the design on it is the built-in one."""
+    import xarray as xr
+
+    from dynobs.data.__main__ import main as data_main
+
+    root, cfg, built = records
+    plan_learn = T_ctl.get_control_datasets(cfg, built.plan, root / "cache")[0]
+    f = plan_learn.grid.to_fields(np.asarray(plan_learn.snapshots))  # (2, nx, n_time), float32
+    w = plan_learn.grid.to_fields(plan_learn.weights)
+    assert np.array_equal(w[0], w[1])
+    xr.Dataset({"ur": (("x", "t"), f[0]), "ui": (("x", "t"), f[1]), "wr": (("x",), w[0]),
+                "sig_s": (("t",), plan_learn.s), "sig_cp": (("t",), plan_learn.sensors["cp"]),
+                "u_act": (("t",), plan_learn.sensors["u"])},
+               coords={"x": plan_learn.grid.coords["x"], "t": plan_learn.t}).to_netcdf(tmp_path / "learn.nc")
+    argv = ["import", str(tmp_path / "learn.nc"), "--to", str(tmp_path / "learn_u.zarr"), "--components", "ur,ui",
+            "--grid", "x", "--time", "t", "--weights", "wr", "--sensor", "s=sig_s", "--sensor", "cp=sig_cp",
+            "--input-sensor", "s", "--downstream-sensor", "cp", "--actuator", "u_act"]
+    assert data_main(argv) == 0
+    fcfg, _, fplan = prepare(compose(_file(root, learn=tmp_path / "learn_u.zarr")))
+    res = T_ctl.run(fcfg, fplan)
+    assert np.array_equal(res.cmodel.B_u, built.cmodel.B_u) and np.array_equal(res.lqr.K, built.lqr.K)
+    assert res.metrics["fit_energy"] == built.metrics["fit_energy"]

@@ -72,7 +72,7 @@ def check(cfg: RunConfig, plan: Plan) -> int:
         raise ValueError(f"task=control needs control.method=lqr (got {c.method!r}); choose control=lqr_energy "
                          "or control=lqr_cp")
     ident_mod.plan_horizons(plan.n_snap, plan.order, 2, cfg.ident)  # (6.1) from two inputs (s, u): the horizon rules
-    closes_loop(cfg)
+    loop = closes_loop(cfg)
     source = get_source(cfg.solver.name)
     if c.window is not None:
         lo, hi = source.snapshot_x_range(cfg.solver)
@@ -84,7 +84,7 @@ def check(cfg: RunConfig, plan: Plan) -> int:
         raise ValueError(f"control.t_start={c.t_start:g} must precede the evaluation window validation.window "
                          f"starting at {plan.window[0] * plan.dt:g}")
     t_end = (plan.n_test - 1) * plan.dt
-    for tf in c.fields_at:
+    for tf in c.fields_at if loop else ():  # the design only draws no fields open vs closed loop
         if tf > t_end:
             raise ValueError(f"control.fields_at contains {tf:g}, after the end of the testing run ({t_end:g})")
     return n0

@@ -41,7 +41,6 @@ from ..control.lqr import LQR
 from ..control.model import ControlModel
 from ..control.window import Window, restrict_window
 from ..data import Dataset
-from ..sources import CAPABILITIES, get_source
 from ..validation import energy
 from .control_design import (controller_of, design_lqr, fit_energy_of, identify_control_model, model_metrics,
                              rho_feedforward)
@@ -102,16 +101,13 @@ class ControlDesignResult:
 
 def not_evaluated_why(cfg: RunConfig, forced: bool) -> str:
     """The one line of what the record does not allow: the closed loop, and one of the two FITs."""
-    source = get_source(cfg.solver.name)
-    why = getattr(source, "why_missing", None)  # optional in the interface (dynobs.sources.base)
-    detail = f" ({why(cfg.solver, 'actuator')})" if why is not None else ""
+    loop = ", ".join(k for k in CONTROL_LOOP if not k.startswith("seconds_"))
     fit = ("fit_energy (u = 0) needs an unforced testing record, and this one is driven by its actuator signal"
            if forced else "fit_energy_both needs a testing record driven by an actuator signal, and this one holds "
                           "none (or u = 0 throughout)")
-    loop = ", ".join(k for k in CONTROL_LOOP if not k.startswith("seconds_"))
-    return (f"loop not closed (design only): {loop} and excitation_energy_ratio need "
-            f"{CAPABILITIES['actuator']} (capability 'actuator'), which solver={cfg.solver.name} does not "
-            f"provide{detail}; {fit}")
+    return (f"loop not closed (design only): {loop} and excitation_energy_ratio need the flow's response to the "
+            f"actuator (capability 'actuator'), which solver={cfg.solver.name} does not provide (its records hold "
+            f"the actuator signal u, not the response to it); {fit}")
 
 
 def run(cfg: RunConfig, plan: Plan) -> ControlDesignResult:
