@@ -193,3 +193,14 @@ def test_an_actuator_signal_imported_by_its_role_feeds_the_design(records, tmp_p
     res = T_ctl.run(fcfg, fplan)
     assert np.array_equal(res.cmodel.B_u, built.cmodel.B_u) and np.array_equal(res.lqr.K, built.lqr.K)
     assert res.metrics["fit_energy"] == built.metrics["fit_energy"]
+
+
+def test_the_file_source_declares_a_recorded_actuator_signal_by_its_data_never_the_actuator(records):
+    from dynobs.sources import capabilities, provides
+
+    root, _, _ = records
+    with_u, without = (prepare(compose(_file(root, "task=observer", "control=none", learn=n)))[0].solver
+                       for n in ("learn_u.zarr", "learn.zarr"))
+    assert provides("file", "actuator_signal", with_u) and not provides("file", "actuator_signal", without)
+    assert not provides("file", "actuator", with_u)
+    assert capabilities("file") == {"load"}  # without a config: what every file provides

@@ -136,9 +136,10 @@ def provides(name: str, capability: str, cfg: Any = None) -> bool:
 
 
 def require(name: str, capability: str, needed_by: str, cfg: Any = None) -> ModuleType:
-    """The source ``name`` if it declares ``capability``; else ``ValueError`` in one line naming
-    what needs it (``needed_by``, e.g. ``"task=control"``), the capability and the source (and,
-    given its config ``cfg``, what its data lack, if the source says: ``why_missing``)."""
+    """The source ``name`` if it has ``capability`` (given its config ``cfg``: :func:`capabilities`);
+    else ``ValueError`` in one line naming what needs it (``needed_by``, e.g. ``"task=control"``),
+    the capability and the source (and, given ``cfg``, what its data lack, if the source says:
+    ``why_missing``)."""
     if not provides(name, capability, cfg):
         source = get_source(name)
         have = sorted(capabilities(name, cfg)) or ["none"]
