@@ -26,7 +26,7 @@ from dynobs.tracking.artefacts import write_artefacts
 
 from .conftest import compose
 
-GL = ["solver=ginzburg_landau", "experiment=control", "pod.k=12", "progress=false"]
+GL = ["solver=ginzburg_landau", "experiment=control", "pod.k=12", "control.reference=false", "progress=false"]
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,8 @@ def records(tmp_path_factory):
 
 def _file(root, *extra, learn="learn_u.zarr", test="test.zarr"):
     return ["source=file", f"source.path={root / learn}", f"source.path_test={root / test}", "source.sensor=s",
-            "experiment=control", "pod.k=12", f"data.cache_dir={root / 'cache'}", "progress=false", *extra]
+            "experiment=control", "pod.k=12", "control.reference=false", f"data.cache_dir={root / 'cache'}",
+            "progress=false", *extra]
 
 
 def _same_config_but_the_source(a, b) -> None:
@@ -92,13 +93,14 @@ def test_design_on_the_file_equals_the_built_in_design_bit_for_bit(records):
 
 
 def test_forced_testing_record_gives_the_built_in_fit_with_both_inputs(records):
-    """The testing record driven by u: FIT with the record's u equals the built-in fit_energy_both to 1e-5,
-    the difference from the forced snapshots stored in float32 (the built-in adds the response in float64)."""
+    """The testing record driven by u: FIT with the record's u equals the built-in fit_energy_both to 1e-6
+    points (measured: 9e-8), the difference from the forced snapshots stored in float32 (float32 rounding,
+    6e-8 relative per value; the built-in adds the response to the POD coefficients in float64)."""
     root, _, built = records
     fcfg, _, fplan = prepare(compose(_file(root, test="test_forced.zarr")))
     res = T_ctl.run(fcfg, fplan)
     assert res.forced and "fit_energy" not in res.metrics and "fit_energy" in res.metrics[NOT_EVALUATED].split()
-    assert res.metrics["fit_energy_both"] == pytest.approx(built.metrics["fit_energy_both"], abs=1e-5)
+    assert res.metrics["fit_energy_both"] == pytest.approx(built.metrics["fit_energy_both"], abs=1e-6)
 
 
 def test_the_exported_controller_of_the_file_run_equals_the_built_in_one(records, tmp_path):
