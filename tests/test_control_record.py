@@ -206,3 +206,21 @@ def test_the_file_source_declares_a_recorded_actuator_signal_by_its_data_never_t
     assert provides("file", "actuator_signal", with_u) and not provides("file", "actuator_signal", without)
     assert not provides("file", "actuator", with_u)
     assert capabilities("file") == {"load"}  # without a config: what every file provides
+
+
+def test_the_readme_commands_of_the_control_task_on_the_example_record(tmp_path):
+    """``python -m dynobs.solver.example --netcdf --actuator``, the import with ``--actuator u`` and the control
+    experiment on the record split at 3650: a design-only run whose testing part is forced by u."""
+    from dynobs.data.__main__ import main as data_main
+    from dynobs.solver.example import write_example_netcdf
+
+    write_example_netcdf(tmp_path, actuator=True)
+    assert data_main(["import", str(tmp_path / "run.nc"), "--to", str(tmp_path / "run_u.zarr"), "--time", "t",
+                      "--components", "ur,ui", "--grid", "x", "--weights", "w", "--sensor", "s=s@-7",
+                      "--sensor", "cp=cp@12", "--actuator", "u"]) == 0
+    cfg, _, plan = prepare(compose(["source=file", f"source.path={tmp_path / 'run_u.zarr'}", "source.sensor=s",
+                                    "source.cp=cp", "source.split=3650", "experiment=control",
+                                    f"data.cache_dir={tmp_path / 'cache'}", "progress=false"]))
+    res = T_ctl.run(cfg, plan)
+    assert not res.loop_evaluated and res.forced and res.metrics["fit_energy_both"] > 90
+    assert res.metrics["rho_design"] < 1 and "fit_energy" in res.metrics[NOT_EVALUATED].split()

@@ -15,6 +15,15 @@ run) can be tried on a file without a file of one's own::
         --weights w --sensor s=s@-7 --sensor cp=cp@12
     python -m dynobs.run source=file source.path=DIR/run.zarr source.sensor=s source.cp=cp source.split=3650
 
+``--netcdf --actuator`` drives that record with a white actuator signal u as well (the
+frequency-rich excitation of §6; the variable ``u`` (t)), for the control task on a file,
+which designs the controller only (a record holds u, not the flow's response to it)::
+
+    python -m dynobs.data import DIR/run.nc --to DIR/run_u.zarr --time t --components ur,ui --grid x \\
+        --weights w --sensor s=s@-7 --sensor cp=cp@12 --actuator u
+    python -m dynobs.run source=file source.path=DIR/run_u.zarr source.sensor=s source.cp=cp source.split=3650 \\
+        experiment=control
+
 The snapshots, weights and sensors are those of ``solver=ginzburg_landau``, so the run
 identifies the same observer as the built-in flow.
 """
@@ -39,6 +48,8 @@ RUNS = (("learn.zarr", 1, 3600.0), ("test.zarr", 2, 1100.0))
 #: (file name, seed, duration) of the netCDF example: learning (3600) and testing (1100) parts after
 #: the split at 3650 (the README's source.split=3650)
 RECORD = ("run.nc", 1, 4800.0)
+#: seed of the white actuator signal of ``--actuator`` (unit standard deviation, a new value every sample)
+ACTUATOR_SEED = 11
 
 
 def write_example(directory: Path | str, *, runs=RUNS, cfg: gl.Config | None = None,
@@ -78,7 +89,7 @@ def write_example(directory: Path | str, *, runs=RUNS, cfg: gl.Config | None = N
 
 
 def write_example_netcdf(directory: Path | str, *, record=RECORD, cfg: gl.Config | None = None,
-                         progress: bool = False) -> Path:
+                         progress: bool = False, actuator: bool = False) -> Path:
     """Simulate one run of the amplifier and write it as a plain netCDF file under ``directory``.
 
     The file holds what a user's own code would: the real and imaginary parts ``ur``, ``ui``
@@ -93,6 +104,9 @@ def write_example_netcdf(directory: Path | str, *, record=RECORD, cfg: gl.Config
     record : (name, seed, duration)
     cfg : ginzburg_landau.Config, optional
         The amplifier (default: the built-in one).
+    actuator : bool
+        Drive the record with a white actuator signal u(n) ~ N(0, 1) as well (seed
+        :data:`ACTUATOR_SEED`), written as the variable ``u`` (t).
 
     Returns
     -------
@@ -106,12 +120,14 @@ def write_example_netcdf(directory: Path | str, *, record=RECORD, cfg: gl.Config
     n_time = int(round(duration / cfg.dt)) + 1
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         store = Path(tmp) / "run"
-        gl.simulate(cfg, n_time=n_time, rng=np.random.default_rng(seed), path=store, progress=progress)
+        kw = {"u": np.random.default_rng(ACTUATOR_SEED).standard_normal(n_time)} if actuator else {}
+        gl.simulate(cfg, n_time=n_time, rng=np.random.default_rng(seed), path=store, progress=progress, **kw)
         ds = load_dataset(store)
         ur, ui = ds.grid.to_fields(np.asarray(ds.snapshot_data).T)  # (component, x, t)
         w = ds.grid.to_fields(ds.weights[:, None])[0, :, 0]
         xds = xr.Dataset({"ur": (("t", "x"), ur.T), "ui": (("t", "x"), ui.T), "w": (("x",), w),
-                          "s": (("t",), ds.s), "cp": (("t",), ds.sensors["cp"])},
+                          "s": (("t",), ds.s), "cp": (("t",), ds.sensors["cp"]),
+                          **({"u": (("t",), ds.sensors["u"])} if actuator else {})},
                          coords={"t": ds.t, "x": ds.grid.coords["x"]},
                          attrs={"title": f"Ginzburg-Landau amplifier, noise seed {seed}"})
         tmp_file = Path(tmp) / name
@@ -125,8 +141,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m dynobs.solver.example", description=__doc__.split("\n\n")[0])
     ap.add_argument("--to", type=Path, required=True, help="directory of the example datasets")
     ap.add_argument("--netcdf", action="store_true", help="write one record as plain netCDF (run.nc) instead")
+    ap.add_argument("--actuator", action="store_true",
+                    help="with --netcdf: drive the record with a white actuator signal u too (the variable u)")
     args = ap.parse_args(argv)
-    for p in ([write_example_netcdf(args.to)] if args.netcdf else write_example(args.to)):
+    if args.actuator and not args.netcdf:
+        ap.error("--actuator needs --netcdf (the record with an actuator signal is the netCDF example)")
+    for p in ([write_example_netcdf(args.to, actuator=args.actuator)] if args.netcdf else write_example(args.to)):
         print(p)
     return 0
 
