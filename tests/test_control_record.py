@@ -224,3 +224,9 @@ def test_the_readme_commands_of_the_control_task_on_the_example_record(tmp_path)
     res = T_ctl.run(cfg, plan)
     assert not res.loop_evaluated and res.forced and res.metrics["fit_energy_both"] > 90
     assert res.metrics["rho_design"] < 1 and "fit_energy" in res.metrics[NOT_EVALUATED].split()
+
+
+def test_the_trade_off_sweep_over_l_is_refused_on_a_record(records):
+    root, _, _ = records
+    with pytest.raises(ConfigError, match=r"^\+sweep=control_weight traces the closed loop's reduction.*designs only"):
+        prepare(compose([o for o in _file(root) if o != "experiment=control"] + ["+sweep=control_weight"]))

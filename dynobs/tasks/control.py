@@ -73,6 +73,8 @@ def check(cfg: RunConfig, plan: Plan) -> int:
                          "or control=lqr_cp")
     ident_mod.plan_horizons(plan.n_snap, plan.order, 2, cfg.ident)  # (6.1) from two inputs (s, u): the horizon rules
     loop = closes_loop(cfg)
+    if not loop:
+        control_record.check(cfg)
     source = get_source(cfg.solver.name)
     if c.window is not None:
         lo, hi = source.snapshot_x_range(cfg.solver)

@@ -99,6 +99,16 @@ class ControlDesignResult:
     metrics: dict = field(default_factory=dict)
 
 
+def check(cfg: RunConfig) -> None:
+    """What the design only cannot do, refused before any work: the trade-off sweep over l, which
+    plots the closed loop's reduction against its u_rms."""
+    if cfg.experiment == "control_weight":
+        raise ValueError(f"+sweep=control_weight traces the closed loop's reduction against u_rms over "
+                         f"control.weight, but on solver={cfg.solver.name} the control task designs only (its records "
+                         "hold the actuator signal, not the flow's response to it: capability 'actuator'); run "
+                         "experiment=control with the control.weight you want instead")
+
+
 def not_evaluated_why(cfg: RunConfig, forced: bool) -> str:
     """The one line of what the record does not allow: the closed loop, and one of the two FITs."""
     loop = ", ".join(k for k in CONTROL_LOOP if not k.startswith("seconds_"))
