@@ -59,10 +59,8 @@ def closes_loop(cfg: RunConfig) -> bool:
     name = cfg.solver.name
     if provides(name, "actuator", cfg.solver):
         return True
-    if provides(name, "actuator_signal", cfg.solver):
-        return False
     require(name, "actuator_signal", "task=control (the design of the controller, at least)", cfg.solver)
-    raise AssertionError("unreachable: require raises")
+    return False
 
 
 def check(cfg: RunConfig, plan: Plan) -> int:
