@@ -169,15 +169,23 @@ def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_plann
         raise
 
 
-def _run_forked(args: list[str], *, cwd: str | Path | None, job: str,
-                run_composed: Callable[[], Any] | None = None) -> int:
-    """``python -m dynobs.run <args>`` (or ``run_composed()``) in a fork of this process; its exit
-    code (negative: a signal)."""
+@functools.lru_cache(maxsize=1)
+def _prepare_worker() -> None:
+    """Once per worker: import what a job needs, write a first file (:func:`dynobs.export.format.warm_up`)
+    and read the code's version (its git calls), so that every forked job starts with them."""
     import importlib
 
     for name in _JOB_MODULES:
         importlib.import_module(name)
-    importlib.import_module("dynobs.export.format").warm_up()  # xarray's first Dataset imports dask
+    importlib.import_module("dynobs.export.format").warm_up()
+    importlib.import_module("dynobs.version").code_version()  # the code the forks run: the worker's
+
+
+def _run_forked(args: list[str], *, cwd: str | Path | None, job: str,
+                run_composed: Callable[[], Any] | None = None) -> int:
+    """``python -m dynobs.run <args>`` (or ``run_composed()``) in a fork of this process; its exit
+    code (negative: a signal)."""
+    _prepare_worker()
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()

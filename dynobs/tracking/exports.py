@@ -14,6 +14,7 @@ import numpy as np
 from dynobs.sources import get_source
 
 from dynobs.export import format as fmt
+from dynobs.version import __version__
 
 if TYPE_CHECKING:
     from dynobs.config import RunConfig
@@ -30,12 +31,7 @@ def config_yaml(cfg: RunConfig) -> str:
 
 
 def _common_attrs(cfg: RunConfig, units: str) -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        v = version("dynobs")
-    except PackageNotFoundError:
-        v = ""
+    v = "" if __version__ == "0+unknown" else __version__  # "": dynobs imported uninstalled
     return {"config": config_yaml(cfg), "config_format": "yaml", "solver": cfg.solver.name, "units": units,
             "dynobs_version": v}
 

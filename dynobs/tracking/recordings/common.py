@@ -43,11 +43,16 @@ class Identity:
 
 
 def sweep_overrides(sweep_dir: Path) -> list[str]:
-    """The multirun's own command-line overrides (``multirun.yaml``), or [] if unreadable."""
-    try:
-        from omegaconf import OmegaConf
+    """The multirun's own command-line overrides (``multirun.yaml``), or [] if unreadable.
 
-        return [str(o) for o in OmegaConf.load(sweep_dir / "multirun.yaml").hydra.overrides.task]
+    Read as plain YAML (libyaml's loader where installed): every job of a sweep reads it
+    for its recording's name, and a DictConfig of the whole file took ~0.1 s per job."""
+    try:
+        import yaml
+
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        with open(sweep_dir / "multirun.yaml", encoding="utf-8") as f:
+            return [str(o) for o in yaml.load(f, Loader=loader)["hydra"]["overrides"]["task"]]
     except Exception:  # noqa: BLE001  (a name is a convenience; never fail a run for it)
         return []
 
