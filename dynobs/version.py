@@ -17,14 +17,16 @@ from pathlib import Path
 
 #: the package this module belongs to, as its metadata names it
 DISTRIBUTION = "dynobs"
+#: the version of a dynobs imported without being installed (no metadata)
+UNKNOWN_VERSION = "0+unknown"
 
 
 def package_version() -> str:
-    """The installed distribution's version, or ``"0+unknown"`` if dynobs is imported uninstalled."""
+    """The installed distribution's version, or :data:`UNKNOWN_VERSION` if dynobs is imported uninstalled."""
     try:
         return version(DISTRIBUTION)
     except PackageNotFoundError:
-        return "0+unknown"
+        return UNKNOWN_VERSION
 
 
 __version__ = package_version()

@@ -14,7 +14,7 @@ import numpy as np
 from dynobs.sources import get_source
 
 from dynobs.export import format as fmt
-from dynobs.version import __version__
+from dynobs.version import UNKNOWN_VERSION, __version__
 
 if TYPE_CHECKING:
     from dynobs.config import RunConfig
@@ -31,7 +31,7 @@ def config_yaml(cfg: RunConfig) -> str:
 
 
 def _common_attrs(cfg: RunConfig, units: str) -> dict:
-    v = "" if __version__ == "0+unknown" else __version__  # "": dynobs imported uninstalled
+    v = "" if __version__ == UNKNOWN_VERSION else __version__  # "": dynobs imported uninstalled
     return {"config": config_yaml(cfg), "config_format": "yaml", "solver": cfg.solver.name, "units": units,
             "dynobs_version": v}
 
