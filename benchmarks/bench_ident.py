@@ -222,9 +222,11 @@ def run_dynobs(u, y, order, opts):
 
     opts = dict(opts)
     flow = opts.pop("flow", True)
+    sensors = opts.pop("sensors", False)
     cfg = ident.IdentConfig(**opts)
     C_w = c_least_squares(u[0], y) if flow else None  # Eq. (4.6)
-    model = ident.identify(u, y, order, cfg, C_w)
+    # the sensor's reconstruction for the white-noise model (dynobs.ident.noise)
+    model = ident.identify(u, y, order, cfg, C_w, c_least_squares(u[0], y) if sensors else None)
     A_s, L = observer_from_model(model)
     return A_s, L, {"p": int(model.past_horizon), "f": int(model.future_horizon), "criterion": model.horizon_criterion}
 
@@ -427,6 +429,8 @@ def main() -> None:
             ("dynobs", {"regularization": "ml"}, "markov, P and ridge by marginal likelihood"),
             ("dynobs", {"regularization": "tc"}, "markov, TC kernel by marginal likelihood"),
             ("dynobs", {"flow": False}, "markov, A~_w left alone"),
+            ("dynobs", {"sensors": True, "noise_model": "white"},
+             "markov, white-noise model forced, P by CV (timing: s lies outside this window)"),
             ("dynobs", {"method": "subspace", "stabilize": "reflect"}, "subspace PI-MOESP p=delay f=5, reflect (before)"),
             ("dynobs", {"method": "subspace"}, "subspace PI-MOESP p=delay f=5, no reflection"),
         ]

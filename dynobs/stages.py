@@ -275,14 +275,17 @@ def identify_observer(cfg: RunConfig, plan: Plan, learn: Dataset, pr: PODResult)
     """§4.3-4.4: identification from s to Y on the learning section, in POD coordinates.
 
     C~ of Eq. (4.6) is handed to the identification, which keeps the flow model
-    A~_w = A~_s + L~ C~ (4.8) stable (``ident.method=markov``).
+    A~_w = A~_s + L~ C~ (4.8) stable (``ident.method=markov``), and the reconstruction of s
+    from Y (Eq. 4.5, or 4.6 without the sensor's functional), which takes white sensor noise
+    out of the fit (``ident.noise_model``).
     """
     sec = plan.section
     u = learn.s[None, sec]
     y = pr.Y_learn[:, sec]
     C_w = obs.c_least_squares(u[0], y)  # Eq. (4.6)
-    model = ident_mod.identify(u, y, plan.order, cfg.ident, C_w)
     C_exact = obs.c_exact(learn.sensor_ops["s"], pr.pod.modes) if "s" in learn.sensor_ops else None  # Eq. (4.5)
+    # s reconstructed from Y, for the sensor noise model (dynobs.ident.noise): (4.5) if known, else (4.6)
+    model = ident_mod.identify(u, y, plan.order, cfg.ident, C_w, C_w if C_exact is None else C_exact)
     return model, obs.build_observer(model, learn.s[sec], y, C_exact)
 
 

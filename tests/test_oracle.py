@@ -91,7 +91,10 @@ def test_identified_observer_matches_the_kalman_filter(compose_cfg, gl_cache, se
     assert m["fit_energy_oracle"] == pytest.approx(fit_kalman, abs=0.02)
     assert m["fit_energy"] >= fit_kalman - 1.5
     assert m["status"] == "ok" and m["rho_A_identified"] < 1.0 and m["rho_A_w"] < 1.0
-    assert m["horizon_criterion"] == cfg.ident.horizon_criterion and m["n_poles_stabilized"] == 0
+    assert m["n_poles_stabilized"] == 0
+    # white sensor noise is taken out of the fit, whose horizon is then cross-validated (dynobs.ident.noise)
+    assert m["noise_modelled"] == (1 if sensor_noise > 0 else 0)
+    assert m["horizon_criterion"] == ("cv" if sensor_noise > 0 else cfg.ident.horizon_criterion)
 
 
 @pytest.mark.parametrize("sensor_noise", [0.205, 2.05, 6.15])

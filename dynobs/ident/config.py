@@ -17,6 +17,8 @@ STABILIZE = ("none", "reflect", "clip")
 HORIZON_CRITERIA = ("fpe", "hq", "bic")
 #: ``ident.regularization`` (:mod:`dynobs.ident.regularization`)
 REGULARIZATIONS = ("ridge", "ml", "gcv", "tc", "dc", "delay")
+#: ``ident.noise_model`` (:mod:`dynobs.ident.noise`)
+NOISE_MODELS = ("auto", "white", "none")
 
 
 @dataclass
@@ -39,6 +41,7 @@ class IdentConfig:
     ridge: float = 1e-6  #: markov: relative Tikhonov regularisation of the input Gram matrix
     horizon_criterion: str = "hq"  #: markov: how P is chosen when ident.past_horizon is null: fpe | hq | bic
     regularization: str = "ridge"  #: markov: the prior on the Markov parameters (dynobs.ident.regularization)
+    noise_model: str = "auto"  #: markov: white sensor noise out of the fit: auto (if the residual of C~ Y is white) | white | none
     max_rho_w: float | None = None  #: markov: radius for the poles of A~_w (4.8); None = exp(-1/n_snap)
     instrument_energy: float | None = None  #: subspace: keep the principal components of U_p holding this energy
     stabilize: str = "none"  #: subspace: none | reflect | clip unstable poles before refitting B
@@ -59,6 +62,8 @@ class IdentConfig:
             raise ValueError(f"ident.horizon_criterion={self.horizon_criterion!r} is not one of {list(HORIZON_CRITERIA)}")
         if self.regularization not in REGULARIZATIONS:
             raise ValueError(f"ident.regularization={self.regularization!r} is not one of {list(REGULARIZATIONS)}")
+        if self.noise_model not in NOISE_MODELS:
+            raise ValueError(f"ident.noise_model={self.noise_model!r} is not one of {list(NOISE_MODELS)}")
         if self.stabilize not in STABILIZE:
             raise ValueError(f"ident.stabilize={self.stabilize!r} is not one of {list(STABILIZE)}")
         if self.order is not None and self.order < 1:

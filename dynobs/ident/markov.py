@@ -127,10 +127,18 @@ def _regularised_cholesky(G: np.ndarray, ridge: float, Kinv: np.ndarray | None =
     return np.linalg.cholesky(G + ridge * (np.trace(G) / P) * (np.eye(P) if Kinv is None else Kinv))
 
 
+def add_input_noise(G: np.ndarray, variance: np.ndarray | None, M: int) -> np.ndarray:
+    """G + M kron(I_P, diag(variance)): the Gram matrix of the lagged inputs with white noise of
+    ``variance`` (n_u,) on each input at its expected value (:mod:`dynobs.ident.noise`); G if None."""
+    if variance is None:
+        return G
+    n_u = np.size(variance)
+    return G + M * np.diag(np.tile(np.asarray(variance, float), G.shape[0] // n_u))
+
 
 
 def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: float,
-                criterion: str = "fpe") -> tuple[int, np.ndarray]:
+                criterion: str = "fpe", noise_variance: np.ndarray | None = None) -> tuple[int, np.ndarray]:
     """Past horizon minimising the final prediction error (or BIC) of the nested FIR fits.
 
     Parameters
@@ -148,6 +156,10 @@ def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: flo
         Wiener filter of a noisy sensor is long), and FPE's minimum on that nearly flat tail
         lands far past the delay (P = 552-666 against 460 on the paper's flow at
         G/var(s) = 0.01); BIC stops at the delay.
+    noise_variance : (n_u,) ndarray, optional
+        White noise taken out of the inputs (:mod:`dynobs.ident.noise`): ``u`` is then the
+        clean inputs and the Gram matrix holds the noise at its expected value, so RSS is the
+        residual the fit would leave on the noisy inputs.
 
     Returns
     -------
@@ -166,7 +178,7 @@ def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: flo
         raise ValueError(f"fpe_horizon needs 1 <= P_min={P_min} <= P_max={P_max} < N={N}")
     Yr = y[:, P_max:]
     M = Yr.shape[1]
-    L = _regularised_cholesky(inputs_gram(u, P_max, P_max), ridge)
+    L = _regularised_cholesky(add_input_noise(inputs_gram(u, P_max, P_max), noise_variance, M), ridge)
     z = sla.solve_triangular(L, lagged_inputs(u, P_max, P_max) @ Yr.T, lower=True, check_finite=False)
     total = float(np.sum(Yr**2))
     rss = np.maximum(total - np.cumsum(np.sum(z**2, axis=1)), 0.0)[n_u - 1 :: n_u]  # whole lags
@@ -183,8 +195,71 @@ def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: flo
     return int(np.argmin(fpe)) + 1, fpe
 
 
+def cv_horizon(u: np.ndarray, u_clean: np.ndarray, y: np.ndarray, noise_variance: np.ndarray, P_min: int,
+               P_max: int, ridge: float, folds: int = 2) -> tuple[int, np.ndarray]:
+    """Past horizon of the noise-modelled fit by cross-validation on the measured inputs.
+
+    The fit with the noise at its expected value (:mod:`dynobs.ident.noise`) has little
+    variance from the noise, so a criterion whose penalty assumes an estimate as noisy as its
+    residual (:func:`fpe_horizon`) stops short of the flow's delay; what limits its horizon
+    is the sampling of the clean inputs' covariances over the record. The record's rows
+    n >= P_max are split into ``folds`` contiguous parts; each part is predicted from the
+    *measured* (noisy) inputs by the fit on the others, and the squared errors are summed.
+
+    With L the Cholesky factor of the training Gram matrix, z = L^-1 Phi_t Y_t^T and
+    V = L^-1 Phi_f (the held-out regressors), the prediction of the fit on the first P lags
+    is z_P^T V_P (L lower triangular: the leading blocks of L^-1 are the inverses of the
+    leading blocks of L), so the held-out error of every P comes from one factorisation:
+    ||Y_f||^2 - 2 sum_{i<P} z_i . (V Y_f^T)_i + sum_{i,j<P} (z z^T)_ij (V V^T)_ij.
+
+    Parameters
+    ----------
+    u, u_clean : (n_u, N) ndarray
+        The inputs as measured and with their noise taken out.
+    y : (n_y, N) ndarray
+    noise_variance : (n_u,) ndarray
+    P_min, P_max : int
+        Range of lags searched.
+    ridge : float
+        Relative Tikhonov regularisation, as in :func:`markov_parameters`.
+    folds : int
+
+    Returns
+    -------
+    P : int
+    err : (P_max,) ndarray
+        Held-out squared error for P = 1..P_max relative to ||Y||^2 on the rows (inf below P_min).
+    """
+    u, u_clean = np.atleast_2d(u), np.atleast_2d(u_clean)
+    n_u, N = u.shape
+    if not 1 <= P_min <= P_max < N:
+        raise ValueError(f"cv_horizon needs 1 <= P_min={P_min} <= P_max={P_max} < N={N}")
+    rows = np.arange(P_max, N)
+    if rows.size < 2 * folds:
+        raise ValueError(f"cv_horizon: {rows.size} rows cannot be split in {folds} folds")
+    Phi_c, Phi_m = lagged_inputs(u_clean, P_max, P_max), lagged_inputs(u, P_max, P_max)
+    Yr = y[:, P_max:]
+    err = np.zeros(P_max * n_u)
+    for part in np.array_split(np.arange(rows.size), folds):
+        train = np.ones(rows.size, bool)
+        train[part] = False
+        Pc, Yt = Phi_c[:, train], Yr[:, train]
+        G = add_input_noise(Pc @ Pc.T, noise_variance, Yt.shape[1])
+        L = _regularised_cholesky(G, ridge)
+        z = sla.solve_triangular(L, Pc @ Yt.T, lower=True, check_finite=False)  # (P_max n_u, n_y)
+        V = sla.solve_triangular(L, Phi_m[:, part], lower=True, check_finite=False)
+        Yf = Yr[:, part]
+        cross = np.cumsum(np.sum(z * (V @ Yf.T), axis=1))
+        T = (z @ z.T) * (V @ V.T)
+        quad = np.cumsum(2.0 * np.sum(np.tril(T, -1), axis=1) + np.diag(T))  # sum over the leading blocks
+        err += float(np.sum(Yf**2)) - 2.0 * cross + quad
+    err = err[n_u - 1 :: n_u] / max(float(np.sum(Yr**2)), np.finfo(float).tiny)  # whole lags
+    err[: P_min - 1] = np.inf
+    return int(np.argmin(err)) + 1, err
+
+
 def markov_parameters(u: np.ndarray, y: np.ndarray, P: int, ridge: float,
-                      Kinv: np.ndarray | None = None) -> MarkovFit:
+                      Kinv: np.ndarray | None = None, noise_variance: np.ndarray | None = None) -> MarkovFit:
     """Least-squares FIR h_1..h_P of y on the past of the scalar input u (rows n = P..N-1).
 
     Parameters
@@ -200,6 +275,10 @@ def markov_parameters(u: np.ndarray, y: np.ndarray, P: int, ridge: float,
     Kinv : (P, P) ndarray, optional
         The inverse prior covariance of the taps (:mod:`dynobs.ident.regularization`): then
         ridge * mean(diag(G)) * Kinv is added instead.
+    noise_variance : (n_u,) ndarray, optional
+        White noise of each input at its expected value (:func:`add_input_noise`), ``u`` being
+        the clean inputs: the fit of the noisy inputs averaged over the noise, and ``chol`` the
+        noisy inputs' covariance (:mod:`dynobs.ident.noise`).
 
     Returns
     -------
@@ -210,7 +289,7 @@ def markov_parameters(u: np.ndarray, y: np.ndarray, P: int, ridge: float,
     M = N - P
     if not 1 <= P < N:
         raise ValueError(f"ident.past_horizon={P} must lie in [1, n_snap={N})")
-    L = _regularised_cholesky(inputs_gram(u, P, P), ridge, Kinv)
+    L = _regularised_cholesky(add_input_noise(inputs_gram(u, P, P), noise_variance, M), ridge, Kinv)
     rhs = lagged_inputs(u, P, P) @ y[:, P:].T  # (P n_u, n_y)
     H = sla.cho_solve((L, True), rhs, check_finite=False).T
     return MarkovFit(H, L / np.sqrt(M), M)

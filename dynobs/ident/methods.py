@@ -28,8 +28,9 @@ import numpy as np
 
 from .config import IdentConfig
 from .flow import stabilize_flow
-from .markov import fpe_horizon, lagged, lagged_gram, markov_parameters
+from .markov import add_input_noise, cv_horizon, fpe_horizon, lagged, lagged_gram, markov_parameters
 from .model import StateSpace, spectral_radius
+from .noise import SensorNoise, sensor_noise
 from .realize import condition_output, stable_realization
 from .regularization import choose_prior
 from .horizons import plan_horizons, short_record_warning
@@ -48,6 +49,7 @@ def identify_markov(
     max_rho_w: float | None = None,
     regularization: str = "ridge",
     horizon_criterion: str = "fpe",
+    noise: SensorNoise | None = None,
 ) -> StateSpace:
     """A stable model x(n+1) = A x + B u, Y = C x of the causal Wiener filter from the inputs to Y.
 
@@ -77,13 +79,21 @@ def identify_markov(
         for the kernels.
     horizon_criterion : {"fpe", "hq", "bic"}
         How P is chosen (:func:`~dynobs.ident.markov.fpe_horizon`).
+    noise : SensorNoise, optional
+        The white noise of the sensors among the inputs (:func:`~dynobs.ident.noise.sensor_noise`):
+        the Markov parameters of the noisy inputs are then fitted from the clean ones with the
+        noise at its expected value (:mod:`dynobs.ident.noise`).
 
     Returns
     -------
     StateSpace
         D = 0, x0 = 0; ``rho_raw`` = rho(A) (no pole is moved); ``horizon_criterion`` as chosen
         or ``"given"``; ``info`` holds the A~_w correction (``rho_A_w_uncorrected``,
-        ``n_flow_poles_mirrored``, ``max_rho_w``), ``n_output_sv_floored`` and the criterion at P.
+        ``n_flow_poles_mirrored``, ``max_rho_w``), ``n_output_sv_floored``, the criterion at P and,
+        with ``noise``, ``noise_whiteness`` (the first input's Ljung-Box ratio, < 1: white),
+        ``noise_explained`` (its reconstruction's F ratio, > 1: resolved by the snapshots),
+        ``noise_modelled`` (inputs whose noise is taken out) and ``sensor_noise_estimated`` (G of
+        the first input, if modelled).
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
     y = np.atleast_2d(np.asarray(y, dtype=float))
@@ -93,6 +103,15 @@ def identify_markov(
     hz = plan_horizons(N, order, n_u, _Horizon("markov", past_horizon, max_past_horizon), y.shape[0])
     info: dict = {}
     Kinv = None
+    noise_var = None
+    if noise is not None:
+        if noise.clean.shape != u.shape:
+            raise ValueError(f"the sensor noise model has inputs {noise.clean.shape}, the data {u.shape}")
+        info.update(noise_whiteness=float(noise.ljung_box[0]), noise_explained=float(noise.explained[0]),
+                    noise_modelled=int(np.sum(noise.modelled)))
+        if np.any(noise.modelled):  # fit the noisy inputs' filter from the clean ones (dynobs.ident.noise)
+            u_measured, u, noise_var = u, noise.clean, noise.variance
+            info["sensor_noise_estimated"] = float(noise_var[0])
     if regularization != "ridge":
         if n_u != 1:
             raise ValueError(f"ident.regularization={regularization!r} takes one input, received {n_u}; "
@@ -100,7 +119,7 @@ def identify_markov(
         P_max = hz.past_max
         s = u[0]
         Yr = y[:, P_max:]
-        G = lagged_gram(s, P_max, P_max)
+        G = add_input_noise(lagged_gram(s, P_max, P_max), noise_var, Yr.shape[1])
         B = lagged(s, P_max, P_max) @ Yr.T
         prior = choose_prior(G, B, np.sum(Yr**2, axis=1), Yr.shape[1], regularization,
                              P_min=hz.past_min, ridge=ridge)
@@ -108,18 +127,32 @@ def identify_markov(
         criterion = "given" if past_horizon else regularization
         info.update(ridge_chosen=float(ridge), **{f"prior_{k}": float(v) for k, v in prior.hyper.items()})
     elif hz.past is None:
-        P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_max, ridge, horizon_criterion)
-        if P == hz.past_max and max_past_horizon is None and hz.past_longest > hz.past_max:
-            # the criterion still improves at the default bound: search up to what the record holds
-            P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_longest, ridge, horizon_criterion)
-            msg = short_record_warning(N, P, hz)
-            if msg:
-                warnings.warn(msg, RuntimeWarning, stacklevel=2)
-        info[f"{horizon_criterion}_relative"] = float(fpe[P - 1])
-        criterion = horizon_criterion
+        if noise_var is None:
+            P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_max, ridge, horizon_criterion)
+            if P == hz.past_max and max_past_horizon is None and hz.past_longest > hz.past_max:
+                # the criterion still improves at the default bound: search up to what the record holds
+                P, fpe = fpe_horizon(u, y, hz.past_min, hz.past_longest, ridge, horizon_criterion)
+                msg = short_record_warning(N, P, hz)
+                if msg:
+                    warnings.warn(msg, RuntimeWarning, stacklevel=2)
+            info[f"{horizon_criterion}_relative"] = float(fpe[P - 1])
+            criterion = horizon_criterion
+        else:  # the noise-modelled fit: held-out error on the measured inputs (markov.cv_horizon)
+            longest = hz.past_max
+            if max_past_horizon is None and hz.past_longest > hz.past_max:
+                # the clean inputs' criterion at the default bound: the flow's delay may lie past it
+                P_clean, _ = fpe_horizon(u, y, hz.past_min, hz.past_max, ridge, horizon_criterion)
+                longest = hz.past_longest if P_clean == hz.past_max else hz.past_max
+            P, err = cv_horizon(u_measured, u, y, noise_var, hz.past_min, longest, ridge)
+            if P > hz.past_max:
+                msg = short_record_warning(N, P, hz)
+                if msg:
+                    warnings.warn(msg, RuntimeWarning, stacklevel=2)
+            info["cv_relative"] = float(err[P - 1])
+            criterion = "cv"
     else:
         P, criterion = hz.past, "given"
-    fit = markov_parameters(u, y, P, ridge, Kinv)  # step 1
+    fit = markov_parameters(u, y, P, ridge, Kinv, noise_var)  # step 1
     real = stable_realization(fit.H, order, fit.chol, n_u)  # step 2
     A, B = real.A, real.B
     scale = np.maximum(y.std(axis=1), np.finfo(float).tiny)
@@ -147,13 +180,16 @@ class _Horizon:
     instruments: str = "past_inputs"
 
 
-def _markov(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: np.ndarray | None) -> StateSpace:
+def _markov(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: np.ndarray | None,
+            C_sensors: np.ndarray | None = None) -> StateSpace:
     return identify_markov(u, y, order, past_horizon=cfg.past_horizon, max_past_horizon=cfg.max_past_horizon,
                            ridge=cfg.ridge, C_w=C_w, max_rho_w=cfg.max_rho_w,
-                           regularization=cfg.regularization, horizon_criterion=cfg.horizon_criterion)
+                           regularization=cfg.regularization, horizon_criterion=cfg.horizon_criterion,
+                           noise=sensor_noise(u, y, C_sensors, cfg.noise_model))
 
 
-def _subspace(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: np.ndarray | None) -> StateSpace:
+def _subspace(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: np.ndarray | None,
+              C_sensors: np.ndarray | None = None) -> StateSpace:
     u = np.atleast_2d(u)
     hz = plan_horizons(u.shape[1], order, u.shape[0], cfg, y.shape[0])
     p, criterion = hz.past, "given"
@@ -167,22 +203,25 @@ def _subspace(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig, C_w: n
                       m.rho_raw, m.n_stabilized, criterion, {})
 
 
-#: ``ident.method`` -> f(u, y, order, cfg, C_w) -> StateSpace
+#: ``ident.method`` -> f(u, y, order, cfg, C_w, C_sensors) -> StateSpace
 METHODS: dict[str, Callable[..., StateSpace]] = {"markov": _markov, "subspace": _subspace}
 
 
 def identify(u: np.ndarray, y: np.ndarray, order: int, cfg: IdentConfig,
-             C_w: np.ndarray | None = None) -> StateSpace:
+             C_w: np.ndarray | None = None, C_sensors: np.ndarray | None = None) -> StateSpace:
     """Identify the model from the inputs ``u`` (n_u, N) to Y (``y``, (n_y, N)) with ``cfg.method``.
 
     The inputs are the sensor s (n_u = 1), several sensors, or (s, u) for the control model
     (6.1); every method takes any n_u, and the horizons follow
     :func:`~dynobs.ident.horizons.plan_horizons` (a ValueError names the ``ident.*`` key if the
     section cannot hold them). ``C_w`` is C~ of Eq. (4.6) (n_u, n_y), used by ``markov`` to
-    keep the flow model A~_w stable.
+    keep the flow model A~_w stable. ``C_sensors`` (n_u, n_y) reconstructs each input that is a
+    sensor of the flow from Y (Eq. 4.5 where the sensor's functional is known, else 4.6; a NaN
+    row for the actuator): ``markov`` takes white sensor noise out of the fit with it
+    (``ident.noise_model``, :mod:`dynobs.ident.noise`).
     """
     try:
         fn = METHODS[cfg.method]
     except KeyError:
         raise ValueError(f"ident.method={cfg.method!r} is not one of {sorted(METHODS)}") from None
-    return fn(u, y, order, cfg, C_w)
+    return fn(u, y, order, cfg, C_w, C_sensors)

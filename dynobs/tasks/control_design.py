@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import ident as ident_mod
+from .. import observer as obs
 from .. import stages as S
 from ..config import Plan, RunConfig
 from ..control import closed_loop as cl
@@ -41,7 +42,9 @@ def identify_control_model(cfg: RunConfig, plan: Plan, learn: Dataset,
     sec = plan.section
     inputs = np.vstack([learn.s[sec], learn.sensors["u"][sec]])
     y = Y_learn[:, sec]
-    model = ident_mod.identify(inputs, y, plan.order, cfg.ident)  # two inputs, any ident.method
+    # s reconstructed by (4.6) for the sensor noise model; u is known exactly (NaN: no reconstruction)
+    C_rec = np.vstack([obs.c_least_squares(learn.s[sec], y), np.full((1, y.shape[0]), np.nan)])
+    model = ident_mod.identify(inputs, y, plan.order, cfg.ident, None, C_rec)  # two inputs, any ident.method
     return model, control_model(model, learn.s[sec], learn.sensors["cp"][sec], y)
 
 

@@ -114,7 +114,8 @@ def identify_multi_input(cfg: Any, plan: Any, U: np.ndarray, Y: np.ndarray) -> o
     Identified by :func:`dynobs.ident.identify` with ``ident.*`` (every method takes several
     inputs; the horizons follow :func:`dynobs.ident.plan_horizons`).
     """
-    model = ident_mod.identify(U, Y, plan.order, cfg.ident, obs.c_least_squares(U, Y))  # several inputs, any method
+    C_w = obs.c_least_squares(U, Y)  # Eq. (4.6), also each sensor's reconstruction for the noise model
+    model = ident_mod.identify(U, Y, plan.order, cfg.ident, C_w, C_w)  # several inputs, any method
     return obs.build_observer(model, U, Y)
 
 
