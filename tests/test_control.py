@@ -201,7 +201,7 @@ def test_excitation_signal(kind):
 
 
 @pytest.mark.parametrize("key, value", [("weight", -1.0), ("objective", "lift"), ("method", "mpc"),
-                                        ("window", [700.0, 200.0]), ("t_start", -1.0)])
+                                        ("window", [700.0, 200.0]), ("t_start", -1.0), ("design", "hinf")])
 def test_control_config_errors_name_the_key(key, value):
     with pytest.raises(ValueError, match=f"control.{key}"):
         dataclasses.replace(ControlConfig(method="lqr"), **{key: value}).validate()
@@ -300,6 +300,26 @@ def test_identified_lqg_is_within_two_points_of_the_true_system_lqg(gl_control_r
         assert m["dare_residual"] < 1e-10
         assert m["fit_energy_both"] > 90.0  # the model (6.1) predicts the flow driven by both inputs
         assert 0.05 < m["excitation_energy_ratio"] < 20.0  # both inputs matter in the learning data
+
+
+@pytest.mark.filterwarnings("ignore:ident.n_snap=2000 is too short")  # two inputs on the 100-point GL
+def test_feedforward_design_on_the_markov_model_is_stable_and_near_the_true_lqg(tmp_path):
+    """(6.1) identified by the Markov method, the LQR on (A~_s, B~_u): the controller's own loop
+    A~_s + B~_u K is the design's, stable by construction, and with the actuator downstream of
+    the sensor it is the closed loop; the reductions are within a point of the true system's LQG."""
+    from tests.conftest import compose
+
+    from dynobs.config import make_plan
+    from dynobs.tasks import control as T_ctrl
+
+    cfg = OmegaConf.to_object(compose(["experiment=control", "solver=ginzburg_landau", "ident=markov",
+                                       "control.design=feedforward", *GL_FAST, f"data.cache_dir={tmp_path}"]))
+    m = T_ctrl.run(cfg, make_plan(cfg)).metrics
+    print({k: m[k] for k in ("energy_reduction", "ref_energy_reduction", "rho_design", "rho_closed_loop")})
+    assert m["design"] == "feedforward" and m["rho_design"] == pytest.approx(m["rho_feedforward"], rel=1e-12)
+    assert m["rho_design"] < 1.0 and m["rho_closed_loop"] < 1.0
+    assert abs(m["ref_energy_reduction"] - m["energy_reduction"]) <= 1.0
+    assert m["fit_energy_both"] > 95.0
 
 
 def test_control_run_writes_figure_16_recording_report_and_a_row(gl_control_runs):

@@ -6,6 +6,8 @@
 # excitation the first time (cached), then ~2 min per run on 2 cores; solver=ginzburg_landau ~30 s.
 #   python -m dynobs.run experiment=control                       # control=lqr_energy (Q = I)
 #   python -m dynobs.run experiment=control control=lqr_cp        # Q = C~_p^T C~_p
+#   python -m dynobs.run experiment=control ident=markov control.design=feedforward   # past the paper:
+#     (6.1) by the Markov method, the LQR on (A~_s, B~_u) (stable for an actuator downstream of s)
 defaults:
   - override /control: lqr_energy
   - override /ident: subspace

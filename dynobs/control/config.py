@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 METHODS = ("none", "lqr")
 #: ``control.objective``: energy (Q = I) or the downstream sensor (Q = C~_p^T C~_p)
 OBJECTIVES = ("energy", "cp")
+#: ``control.design``: the model the LQR is designed on (:func:`dynobs.tasks.control_design.design_lqr`)
+DESIGNS = ("paper", "feedforward")
 #: ``control.excitation.kind``
 EXCITATIONS = ("white", "prbs")
 
@@ -71,6 +73,11 @@ class ControlConfig:
         variance of the downstream sensor).
     weight : float
         l of the cost sum_n Y^T Q Y + l^2 u^2.
+    design : str
+        ``paper``: the LQR on (A~_w, B~_u), the flow model fed with its own estimate of s
+        (§6 of [1]); ``feedforward``: on (A~_s, B~_u), the controller's own dynamics with s an
+        exogenous input: for an actuator downstream of the sensor, whose action s never sees,
+        A~_s + B~_u K is then the closed loop and stable by construction.
     window : list of two floats or None
         Streamwise extent (x_min, x_max) of the control model's Omega_snap, a part of the
         data's snapshot window ((200, 700) in [1]); None: the whole window.
@@ -86,6 +93,7 @@ class ControlConfig:
     method: str = "none"
     objective: str = "energy"
     weight: float = 1.0
+    design: str = "paper"
     window: list[float] | None = None
     t_start: float = 0.0
     excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
@@ -98,6 +106,8 @@ class ControlConfig:
             raise ValueError(f"control.method={self.method!r} is not one of {list(METHODS)}")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"control.objective={self.objective!r} is not one of {list(OBJECTIVES)}")
+        if self.design not in DESIGNS:
+            raise ValueError(f"control.design={self.design!r} is not one of {list(DESIGNS)}")
         if not (math.isfinite(self.weight) and self.weight > 0):
             raise ValueError(f"control.weight={self.weight} (l) must be a positive finite number")
         if self.window is not None:

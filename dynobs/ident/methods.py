@@ -71,7 +71,8 @@ def identify_markov(
     ridge : float
         Relative Tikhonov regularisation of the least-squares fit (``regularization="ridge"``).
     C_w : (n_u, n_y) ndarray, optional
-        C~ of Eq. (4.6); if given, C is corrected so that rho(A + B C~ C) <= max_rho_w.
+        C~ of Eq. (4.6); if given, C is corrected so that rho(A + B C~ C) <= max_rho_w. A row of
+        NaN marks an input that is not fed back in A~_w (the actuator u of (6.1)).
     max_rho_w : float, optional
         Default exp(-1/N).
     regularization : str
@@ -160,7 +161,9 @@ def identify_markov(
     info["n_output_sv_floored"] = n_floored
     if C_w is not None:  # step 3
         radius = math.exp(-1.0 / N) if max_rho_w is None else float(max_rho_w)
-        fc = stabilize_flow(A, B, C, C_w, radius)
+        C_w = np.atleast_2d(C_w)
+        fed = np.all(np.isfinite(C_w), axis=1)  # the sensors A~_w feeds back (a NaN row: the actuator)
+        fc = stabilize_flow(A, B, C, C_w, radius) if fed.all() else stabilize_flow(A, B[:, fed], C, C_w[fed], radius)
         C = fc.C
         info.update(rho_A_w_uncorrected=fc.rho_before, n_flow_poles_mirrored=fc.n_mirrored, max_rho_w=radius)
     n_y = y.shape[0]

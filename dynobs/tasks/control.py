@@ -243,7 +243,7 @@ def run(cfg: RunConfig, plan: Plan) -> ControlResult | control_record.ControlDes
         m.update(closed.metrics)
         a, b = plan.window
         m["energy_reduction_pod"] = 100.0 * (1.0 - energy(Y_cl)[a:b].mean() / energy(pr.Y_test)[a:b].mean())
-        m["rho_design"] = lq.rho  # A~_w + B~_u K, the model's closed loop
+        m["rho_design"] = lq.rho  # the design model's loop: A~_w + B~_u K (paper) or A~_s + B~_u K (feedforward)
         m["rho_feedforward"] = rho_feedforward(ctrl)
     reference = None
     source = get_source(cfg.solver.name)
@@ -260,7 +260,7 @@ def run(cfg: RunConfig, plan: Plan) -> ControlResult | control_record.ControlDes
         m.update({f"ref_{k}": v for k, v in reference.metrics.items()})
         for k in ("energy_reduction", "cp_rms_reduction"):
             m[f"gap_{k}"] = m[f"ref_{k}"] - m[k]
-    m["objective"], m["weight"] = c.objective, float(c.weight)
+    m["objective"], m["weight"], m["design"] = c.objective, float(c.weight), c.design
     objective_key = "energy_reduction" if c.objective == "energy" else "cp_rms_reduction"
     m["reduction"] = m[objective_key]  # the reduction of the run's own objective
     if reference is not None:

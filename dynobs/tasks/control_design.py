@@ -5,7 +5,7 @@ coefficients of the control window:
 
 1. identify the observer (6.1) from the inputs (s, u) to Y on the learning section
    (:func:`identify_control_model`), written as B~_u, A~_w (:mod:`dynobs.control.model`);
-2. design the LQR on (A~_w, B~_u) for the run's objective (:func:`design_lqr`).
+2. design the LQR on (A~_w, B~_u) (or (A~_s, B~_u), ``control.design``) for the run's objective (:func:`design_lqr`).
 
 The closed loop (:mod:`dynobs.tasks.control`, a source with the flow's response to the
 actuator) and the design-only mode (:mod:`dynobs.tasks.control_record`, a recorded flow
@@ -42,9 +42,10 @@ def identify_control_model(cfg: RunConfig, plan: Plan, learn: Dataset,
     sec = plan.section
     inputs = np.vstack([learn.s[sec], learn.sensors["u"][sec]])
     y = Y_learn[:, sec]
-    # s reconstructed by (4.6) for the sensor noise model; u is known exactly (NaN: no reconstruction)
+    # C~ (4.6) of s, also its reconstruction for the sensor noise model; u: NaN (known exactly, not fed back)
     C_rec = np.vstack([obs.c_least_squares(learn.s[sec], y), np.full((1, y.shape[0]), np.nan)])
-    model = ident_mod.identify(inputs, y, plan.order, cfg.ident, None, C_rec)  # two inputs, any ident.method
+    # two inputs, any ident.method; markov keeps A~_w = A~_s + L~ C~ (s fed back, not u) stable
+    model = ident_mod.identify(inputs, y, plan.order, cfg.ident, C_rec, C_rec)
     return model, control_model(model, learn.s[sec], learn.sensors["cp"][sec], y)
 
 
@@ -57,11 +58,20 @@ def model_metrics(model: ident_mod.StateSpace, cm: ControlModel, pr: S.PODResult
 
 
 def design_lqr(c: ControlConfig, cm: ControlModel) -> tuple[LQR, float]:
-    """The LQR on (A~_w, B~_u) for ``control.objective`` and ``control.weight``, and the relative
-    residual of its Riccati equation (:func:`dynobs.control.lqr.dare_residual`)."""
+    """The LQR for ``control.objective`` and ``control.weight``, and the relative residual of its
+    Riccati equation (:func:`dynobs.control.lqr.dare_residual`).
+
+    ``control.design=paper``: on (A~_w, B~_u), §6 of [1]. ``feedforward``: on (A~_s, B~_u). The
+    controller runs x(n+1) = (A~_s + B~_u K) x + L~ s(n); when the actuator lies downstream of
+    the sensor, s does not respond to u and that is the closed loop, which the paper's design
+    does not make stable (it assumes that s follows C~ Y, actuation included): with (6.1)
+    identified by the Markov method on the paper's flow, rho(A~_s + B~_u K) = 1.03 with the
+    paper's design and 0.979 with this one.
+    """
     Q = weight_matrix(c.objective, cm.k, cm.C_p)
-    lq = lqr_gain(cm.A_w, cm.B_u, Q, c.weight)
-    return lq, dare_residual(cm.A_w, cm.B_u, Q, c.weight, lq.P)
+    A = cm.A_w if c.design == "paper" else cm.A_s
+    lq = lqr_gain(A, cm.B_u, Q, c.weight)
+    return lq, dare_residual(A, cm.B_u, Q, c.weight, lq.P)
 
 
 def controller_of(cm: ControlModel, lq: LQR) -> cl.Controller:

@@ -152,9 +152,9 @@ def run(cfg: RunConfig, plan: Plan) -> ControlDesignResult:
         E_est[plan.val_i0:] = energy(cm.estimate(test.s[plan.val_i0:], u[plan.val_i0:]))  # Eq. (6.1)
     with timer("lqr"):
         lq, m["dare_residual"] = design_lqr(c, cm)
-    m["rho_design"] = lq.rho  # A~_w + B~_u K, the model's closed loop
+    m["rho_design"] = lq.rho  # the design model's loop: A~_w + B~_u K (paper) or A~_s + B~_u K (feedforward)
     m["rho_feedforward"] = rho_feedforward(controller_of(cm, lq))
-    m["objective"], m["weight"] = c.objective, float(c.weight)
+    m["objective"], m["weight"], m["design"] = c.objective, float(c.weight), c.design
     left_out = [*CONTROL_LOOP, "excitation_energy_ratio", "fit_energy" if forced else "fit_energy_both"]
     m[NOT_EVALUATED] = " ".join(left_out)
     m[NOT_EVALUATED_WHY] = not_evaluated_why(cfg, forced)

@@ -121,7 +121,7 @@ CONTROL = spec(
     always=("rho_A_s", "rho_A_w", "rho_A_identified", "n_poles_stabilized", "past_horizon", "pod_energy_10",
             "fit_energy", "fit_energy_both", "excitation_energy_ratio", "dare_residual", *_REDUCTIONS,
             "energy_reduction_pod", "rho_design", "rho_feedforward", "rho_closed_loop", "objective", "weight",
-            "reduction", "seconds_data", "seconds_pod", "seconds_ident", "seconds_validation", "seconds_lqr",
+            "design", "reduction", "seconds_data", "seconds_pod", "seconds_ident", "seconds_validation", "seconds_lqr",
             "seconds_closed_loop"),
     optional=(*(f"ref_{k}" for k in (*_REDUCTIONS, "rho_closed_loop", "reduction")),
               "gap_energy_reduction", "gap_cp_rms_reduction", "paper_energy_reduction", "paper_cp_rms_reduction",

@@ -59,7 +59,7 @@ def controller_contents(cfg: RunConfig, res: ControlResult) -> fmt.Contents:
              if cfg.tracking.observer_modes else None)
     attrs = {**_common_attrs(cfg, str(res.test.meta.get("units", ""))),
              "test_content_id": res.test.content_id, "objective": cfg.control.objective,
-             "weight": float(cfg.control.weight), "n0": int(res.n0)}
+             "design": cfg.control.design, "weight": float(cfg.control.weight), "n0": int(res.n0)}
     mats = {"A_s": cm.A_s, "L": cm.L, "B_u": cm.B_u, "K": res.lqr.K, "C": cm.C, "C_p": cm.C_p, "A_w": cm.A_w}
     return fmt.Contents(fmt.CONTROLLER_FORMAT, mats, basis, float(res.plan.dt),
                         {"sensor": ["s"], "actuator": ["u"], "downstream": ["cp"]}, np.array([x_s]), attrs)

@@ -38,7 +38,7 @@ def design_rows(res: ControlDesignResult) -> list[tuple[str, object]]:
     fit = ("FIT E of (6.1) on the forced testing record (s and u), %", m.get("fit_energy_both")) if res.forced else \
         ("FIT E of (6.1) on the unforced testing record (u = 0), %", m.get("fit_energy"))
     return [fit, ("ρ(A~_s)", m.get("rho_A_s")), ("ρ(A~_w)", m.get("rho_A_w")),
-            ("ρ(A~_w + B~_u K), the model's loop", m.get("rho_design")),
+            ("ρ of the design model's loop (control.design)", m.get("rho_design")),
             ("ρ(A~_s + B~_u K)", m.get("rho_feedforward")), ("DARE residual", m.get("dare_residual")),
             ("closed loop", "not evaluated")]
 
