@@ -76,12 +76,13 @@ FIG10_KEYS = ("ident.n_snap", "pod.k")
 
 
 def fixed_parameters(jobs, keys: list[str]) -> dict:
-    """Figure 10's parameters not swept and held at one value by every job (``{"pod.k": 90}``)."""
+    """Figure 10's parameters not swept and held at one value by every job (``{"pod.k": 90}``),
+    and the sensor noise G / var(s) where it is not zero."""
     out = {}
-    for k in FIG10_KEYS:
+    for k in (*FIG10_KEYS, "solver.sensor_noise"):
         if k not in keys and k in jobs:
             vals = pd.to_numeric(jobs[k], errors="coerce").dropna().unique()
-            if vals.size == 1:
+            if vals.size == 1 and (k in FIG10_KEYS or vals[0] != 0):
                 out[k] = float(vals[0])
     return out
 

@@ -32,7 +32,7 @@ def plot_fig10(summary: pd.DataFrame, key: str, metric: str = "fit_energy", *, f
         role = "bound" if metric == "fit_mse" else "reference"  # it bounds the mean-square FIT, not FIT_E
         ax.errorbar(x, s[f"{metric}_oracle_mean"], yerr=s[f"{metric}_oracle_std"], fmt="s--", color="tab:orange",
                     capsize=3, label=f"Wiener predictor ({role})")
-        ax.legend(loc="lower right")
+        ax.legend(loc="best")  # the noise panel falls to the right, Figure 10 rises
     lo = np.nanmin(mean - std) if mean.notna().any() else 0.0
     y0 = max(lo - 5, Y_FLOOR)
     ax.set_ylim(y0, 100)
