@@ -200,6 +200,43 @@ class SensorsWienerPredictor:
         return out
 
 
+def _wiener_hopf(h_z: np.ndarray, h_Y: np.ndarray, W: float, G, n_taps: int,
+                 floor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Wiener-Hopf system of the predictor from the last ``n_taps`` samples of m sensors.
+
+    Returns the Gram T (n_taps m, n_taps m), block (j, l) = E[z(n-j-1) z(n-l-1)^T] = R_z(l - j);
+    the right-hand side (k, n_taps m), block j = R_Yz(j + 1) = E[Y(n) z(n-j-1)^T]; and var(Y) (k,);
+    all from the noise responses (FFT of Phi_z = W sum_w H_z,w H_z,w^* + diag(G), and of Phi_Yz).
+    """
+    h_z = np.asarray(h_z, float)
+    h_Y = np.asarray(h_Y, float)
+    m, n_w, K1 = h_z.shape
+    if h_Y.ndim != 3 or h_Y.shape[1:] != (n_w, K1):
+        raise ValueError(f"h_Y has shape {h_Y.shape}, expected (k, {n_w}, {K1}) to match h_z")
+    G = np.broadcast_to(np.asarray(G, float), (m,))
+    if np.any(G < 0) or W <= 0 or n_taps < 1:
+        raise ValueError(f"sensor-noise variances G={G} must be >= 0, W={W} > 0 and n_taps={n_taps} >= 1")
+    n_fft = _sensors_n_fft(K1, n_taps)
+    Hz = sfft.fft(h_z, n_fft, axis=-1)  # (m, n_w, f)
+    HY = sfft.fft(h_Y, n_fft, axis=-1)
+    Rz = W * sfft.ifft(np.einsum("awf,bwf->abf", Hz, np.conj(Hz)), axis=-1).real  # R_z(tau)[a, b] at index tau
+    var = np.diag(Rz[:, :, 0]).copy()
+    Rz[np.arange(m), np.arange(m), 0] += np.maximum(G, floor * var)
+    RYz = W * sfft.ifft(np.einsum("kwf,bwf->kbf", HY, np.conj(Hz)), axis=-1).real  # E[Y(n+tau) z(n)^T]
+    del Hz, HY
+    lag = np.arange(n_taps)
+    # the circular correlation holds the negative lags at the end of the grid (n_fft >= 2 (K+1 + n_taps):
+    # no wrap-around)
+    d = (lag[None, :] - lag[:, None]) % n_fft
+    T = np.empty((n_taps, m, n_taps, m))  # filled one sensor pair at a time: one Gram in memory, not three
+    for a in range(m):
+        for b in range(m):
+            T[:, a, :, b] = Rz[a, b][d]
+    del d
+    rhs = RYz[:, :, lag + 1].transpose(0, 2, 1).reshape(RYz.shape[0], n_taps * m)  # R_Yz(k), k = 1..n_taps
+    return T.reshape(n_taps * m, n_taps * m), rhs, W * np.sum(h_Y**2, axis=(1, 2))
+
+
 def wiener_predictor_sensors(h_z: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0, G=0.0, n_taps: int,
                              floor: float = 1e-10) -> SensorsWienerPredictor:
     """Causal Wiener predictor of Y(n) from the past of m sensors z(n-1), z(n-2), ... (n_taps lags).
@@ -235,30 +272,148 @@ def wiener_predictor_sensors(h_z: np.ndarray, h_Y: np.ndarray, *, W: float = 1.0
     -------
     SensorsWienerPredictor
     """
-    h_z = np.asarray(h_z, float)
-    h_Y = np.asarray(h_Y, float)
-    m, n_w, K1 = h_z.shape
-    if h_Y.ndim != 3 or h_Y.shape[1:] != (n_w, K1):
-        raise ValueError(f"h_Y has shape {h_Y.shape}, expected (k, {n_w}, {K1}) to match h_z")
-    G = np.broadcast_to(np.asarray(G, float), (m,))
-    if np.any(G < 0) or W <= 0 or n_taps < 1:
-        raise ValueError(f"sensor-noise variances G={G} must be >= 0, W={W} > 0 and n_taps={n_taps} >= 1")
-    n_fft = 1 << int(np.ceil(np.log2(2 * (K1 + n_taps))))
-    Hz = sfft.fft(h_z, n_fft, axis=-1)  # (m, n_w, f)
-    HY = sfft.fft(h_Y, n_fft, axis=-1)
-    Rz = W * sfft.ifft(np.einsum("awf,bwf->abf", Hz, np.conj(Hz)), axis=-1).real  # R_z(tau)[a, b] at index tau
-    var = np.diag(Rz[:, :, 0]).copy()
-    Rz[np.arange(m), np.arange(m), 0] += np.maximum(G, floor * var)
-    RYz = W * sfft.ifft(np.einsum("kwf,bwf->kbf", HY, np.conj(Hz)), axis=-1).real  # E[Y(n+tau) z(n)^T]
-    lag = np.arange(n_taps)
-    # block (j, l) of the Gram: E[z(n-j-1) z(n-l-1)^T] = R_z(l - j); the circular correlation holds
-    # the negative lags at the end of the grid (n_fft >= 2 (K+1 + n_taps): no wrap-around)
-    d = lag[None, :] - lag[:, None]
-    T = Rz[:, :, d % n_fft].transpose(2, 0, 3, 1).reshape(n_taps * m, n_taps * m)
-    rhs = RYz[:, :, lag + 1].transpose(0, 2, 1).reshape(RYz.shape[0], n_taps * m)  # R_Yz(k), k = 1..n_taps
-    F = sla.solve(T, rhs.T, assume_a="pos", check_finite=False).T  # (k, n_taps m)
-    taps = np.zeros((RYz.shape[0], m, n_taps + 1))
+    T, rhs, var_Y = _wiener_hopf(h_z, h_Y, W, G, n_taps, floor)
+    m = np.shape(h_z)[0]
+    F = sla.solve(T, rhs.T, assume_a="pos", overwrite_a=True, check_finite=False).T  # (k, n_taps m)
+    taps = np.zeros((rhs.shape[0], m, n_taps + 1))
     taps[:, :, 1:] = F.reshape(-1, n_taps, m).transpose(0, 2, 1)
-    var_Y = W * np.sum(h_Y**2, axis=(1, 2))
     err = var_Y - np.einsum("kj,kj->k", F, rhs)
     return SensorsWienerPredictor(taps, err)
+
+
+def _sensors_n_fft(n_lags: int, n_taps: int) -> int:
+    """The correlation grid of :func:`_wiener_hopf`: 2 (K+1 + n_taps) rounded up to a power of 2."""
+    return 1 << int(np.ceil(np.log2(2 * (n_lags + n_taps))))
+
+
+def from_start_bytes(n_sensors: int, n_samples: int, n_times: int, n_lags: int, n_outputs: int,
+                     n_inputs: int = 1) -> int:
+    """Bytes :func:`wiener_estimate_from_start` holds at its peak: the Gram and its Cholesky factor in
+    place ((m P)^2, P = the largest number of samples), its index (P^2), the innovations at each
+    time and their transform (m P x n_times), the spectra on the correlation grid, and the
+    correlations of the outputs with the sensors and their start-up part (k x m x P, twice)."""
+    m, P, k, n_w = int(n_sensors), int(n_samples), int(n_outputs), int(n_inputs)
+    n_fft = _sensors_n_fft(n_lags, P)
+    return (8 * (m * P) ** 2 + 16 * P**2 + 16 * m * P * int(n_times)
+            + 16 * n_fft * (m * n_w + k * n_w + 2 * k * m + 2 * m * m) + 16 * k * m * (P + 1))
+
+
+def _correlations(h_z: np.ndarray, h_Y: np.ndarray, W: float, n_lags: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Stationary R_z(tau) (m, m, n_fft) and R_Yz(tau) (k, m, n_fft) = E[Y(n+tau) z(n)^T] from the noise
+    responses, on a grid long enough for |tau| < n_lags (negative lags at its end)."""
+    n_fft = _sensors_n_fft(h_z.shape[2], n_lags)
+    Hz = sfft.fft(h_z, n_fft, axis=-1)
+    HY = sfft.fft(h_Y, n_fft, axis=-1)
+    Rz = W * sfft.ifft(np.einsum("awf,bwf->abf", Hz, np.conj(Hz)), axis=-1).real
+    RYz = W * sfft.ifft(np.einsum("kwf,bwf->kbf", HY, np.conj(Hz)), axis=-1).real
+    return Rz, RYz, n_fft
+
+
+def wiener_estimate_from_start(h_z: np.ndarray, h_Y: np.ndarray, z: np.ndarray, times, *, W: float = 1.0,
+                               G=0.0, running: int | None = None, floor: float = 1e-10) -> np.ndarray:
+    """The least-mean-square linear estimate of Y(n) from z(0), ..., z(n-1), the record since its start.
+
+    What an observer started from rest at the first sample of ``z`` (Y_e(0) = 0, Eq. 4.3) can
+    know at n: the conditional mean of Y(n) given every sample of these sensors it has seen, for
+    the flow of the noise responses driven by white noise from rest ``running`` samples before
+    the first sample of ``z`` (None: forever, a stationary flow). On the mean-square error no
+    estimate from these sensors started there does better (the stationary predictor applied from
+    rest does worse: it is optimal only once its taps are covered by data).
+
+    With z(t) = sum_{r=1}^{min(K, t + running)} h_z(r) w(t - r) + g(t), the covariances are the
+    stationary ones R(tau) less the start-up part, tail(rho, tau) = W sum_{r > rho} h(r) h(r - tau)
+    at rho = t + running (zero once rho >= K). In time order the Gram Sigma of z(0..P-1) is
+    factored once, Sigma = L L^T, the Gram of z(0..n-1) being its leading block with the leading
+    block of L as factor; with the innovations e = L^-1 z(0..P-1) and x_n = L^-T [e[:m n]; 0]
+    (the zeros keep x_n = Sigma_n^-1 z(0..n-1) above them), the estimate is Cov(Y(n), z(0..n-1)) x_n.
+
+    Parameters
+    ----------
+    h_z, h_Y, W, G, floor
+        As for :func:`wiener_predictor_sensors`.
+    z : (m, n_time) ndarray
+        The sensors from the start.
+    times : (n_t,) int array
+        Samples n (1 <= n <= n_time) at which the estimate is wanted.
+    running : int or None
+        Samples of forcing before the first sample of ``z`` since the flow was at rest.
+
+    Returns
+    -------
+    (k, n_t) ndarray
+
+    Raises
+    ------
+    ValueError
+        If the shapes are inconsistent or a time is outside the record; ``numpy.linalg.LinAlgError``
+        (a ``ValueError``) if the Gram is not positive definite.
+    """
+    h_z = np.asarray(h_z, float)
+    h_Y = np.asarray(h_Y, float)
+    z = np.atleast_2d(np.asarray(z, float))
+    times = np.asarray(times, dtype=int)
+    m, n_w, K1 = h_z.shape
+    k = h_Y.shape[0]
+    if h_Y.ndim != 3 or h_Y.shape[1:] != (n_w, K1):
+        raise ValueError(f"h_Y has shape {h_Y.shape}, expected (k, {n_w}, {K1}) to match h_z")
+    if z.shape[0] != m:
+        raise ValueError(f"z has {z.shape[0]} sensors, the responses {m}")
+    if times.size == 0 or times.min() < 1 or times.max() > z.shape[1]:
+        raise ValueError(f"times must lie in [1, {z.shape[1]}] (samples of z before them), got "
+                         f"[{times.min() if times.size else None}, {times.max() if times.size else None}]")
+    G = np.broadcast_to(np.asarray(G, float), (m,))
+    if np.any(G < 0) or W <= 0:
+        raise ValueError(f"sensor-noise variances G={G} must be >= 0 and W={W} > 0")
+    P = int(times.max())
+    Rz, RYz, n_fft = _correlations(h_z, h_Y, W, P)
+    lag = np.arange(P)
+    d = (lag[:, None] - lag[None, :]) % n_fft  # block (i, j) = E[z(i) z(j)^T] = R_z(i - j)
+    S = np.empty((P, m, P, m))
+    for a in range(m):
+        for b in range(m):
+            S[:, a, :, b] = Rz[a, b][d]
+    del d
+    start = None if running is None else int(running)
+    if start is not None and start < K1 - 1:  # the start-up part: rows i with i + running < K
+        h = h_z.transpose(2, 0, 1)  # (K+1, m, n_w)
+        tau = np.arange(-(P - 1), P)  # i - j
+        tail = np.zeros((m, m, tau.size))  # W sum_{r > rho} h_a(r) h_b(r - tau)
+        for rho in range(K1 - 2, start - 1, -1):
+            r = rho + 1
+            q = r - tau
+            ok = (q >= 0) & (q < K1)
+            tail[:, :, ok] += W * np.einsum("aw,tbw->abt", h[r], h[q[ok]])
+            i = rho - start  # the row of z whose time since the start is rho
+            if i < P:
+                S[i] -= tail[:, :, i - lag + P - 1].transpose(0, 2, 1)  # (m, P, m) = [a, j, b]
+    var = np.diag(Rz[:, :, 0]).copy()
+    noise = np.maximum(G, floor * var)
+    S[lag, :, lag, :] += np.diag(noise)[None]
+    L = sla.cholesky(S.reshape(P * m, P * m), lower=True, overwrite_a=True, check_finite=False)
+    del S
+    e = sla.solve_triangular(L, z[:, :P].T.reshape(P * m), lower=True, check_finite=False)  # innovations
+    E = np.where(np.arange(P * m)[:, None] < m * times[None, :], e[:, None], 0.0)
+    X = sla.solve_triangular(L, E, lower=True, trans="T", overwrite_b=True, check_finite=False)
+    del L, E
+    # Cov(Y(n), z(j)) = R_Yz(n - j) less its start-up part (n + running < K)
+    C = RYz[:, :, : P + 1].copy()  # [k, b, tau], tau = n - j = 1..n
+    out = np.empty((k, times.size))
+    tailY = np.zeros((k, m, P + 1))
+    hYr = h_Y.transpose(2, 0, 1)  # (K+1, k, n_w)
+    hz = h_z.transpose(2, 0, 1)
+    order = np.argsort(-times)  # the start-up part grows as rho falls: latest times first
+    rho_done = K1 - 1  # tailY holds sum_{r > rho_done}
+    tau1 = np.arange(P + 1)
+    for t in order:
+        n = int(times[t])
+        if start is not None:
+            rho = n + start
+            while rho_done > rho:
+                r = rho_done
+                q = r - tau1
+                ok = (q >= 0) & (q < K1)
+                tailY[:, :, ok] += W * np.einsum("kw,tbw->kbt", hYr[r], hz[q[ok]])
+                rho_done -= 1
+        Cn = C[:, :, n:0:-1] - tailY[:, :, n:0:-1]  # tau = n - j for j = 0..n-1
+        out[:, t] = np.einsum("kbj,jb->k", Cn, X[: m * n, t].reshape(n, m))
+    return out

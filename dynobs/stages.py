@@ -5,7 +5,7 @@ data (§2):    one run of a source (simulated once and cached by content, checke
 POD (§4.2):   the basis of the learning run's snapshots, on the whole snapshot window or on
               a part of it (§6), and the coefficients of both runs (4.2a), cached
 ident (§4.4): the observer (4.3) identified from s to Y on the learning section
-oracle:       the causal Wiener predictor from s on the testing run (a reference)
+oracle:       the causal Wiener predictor from s, or from several sensors, on the testing run (a reference)
 
 The tasks (:mod:`dynobs.tasks`) call these downward; nothing here knows which task runs,
 and nothing here imports matplotlib or rerun.
@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import ident as ident_mod
+from . import lse as lse_mod
 from . import observer as obs
 from . import oracle as oracle_mod
 from . import pod as pod_mod
@@ -324,7 +325,7 @@ def _oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, ca
         raise ValueError(f"the Wiener oracle's frequency grid needs {need:.3g} GiB ({n_lags} lags of the noise "
                          f"response), more than limits.memory_gib={limit:.3g}; raise limits.memory_gib to compute it")
     log.info("Wiener oracle: %d lags of the noise response, frequency grid %.3g GiB", n_lags, need)
-    h_Y = np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)  # (k, n_w, K+1)
+    h_Y = _output_responses(resp, pr)
     G = cfg.solver.sensor_noise * resp.sensor_variance
     wp = oracle_mod.wiener_predictor(resp.s, h_Y, W=resp.W, G=G)
     a, b = plan.window
@@ -340,6 +341,77 @@ def _oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, ca
         "oracle_innovation_variance": wp.innovation_variance / wp.sensor_variance,
         "sensor_variance": resp.sensor_variance,
         "sensor_noise_G": G,
+    }
+
+
+def _output_responses(resp: NoiseResponse, pr: PODResult) -> np.ndarray:
+    """Responses of the POD coefficients to each noise input (Eq. 4.2a on the snapshot responses), (k, n_w, K+1)."""
+    return np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)
+
+
+def sensor_noise_variances(cfg: RunConfig, resp: NoiseResponse, names: tuple[str, ...]) -> np.ndarray:
+    """G of each sensor of ``names`` as the runs carry it (:func:`get_datasets`): ``solver.sensor_noise``
+    var(s) on s (Eq. 3.4a, :func:`add_sensor_noise`), none on the other sensors; (m,)."""
+    G = cfg.solver.sensor_noise * resp.sensor_variance
+    return np.array([G if name == "s" else 0.0 for name in names])
+
+
+def sensors_oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path,
+                           names: tuple[str, ...]) -> dict[str, Any]:
+    """FIT_E (4.9) and FIT_mse of the causal Wiener predictor from the sensors ``names`` on the testing run.
+
+    The oracle of an observer from one or several sensors: at each time of the validation window
+    the least-mean-square linear estimate of Y from every sample of these sensors since
+    ``validation.t_start``, where the observer starts from rest (:func:`dynobs.oracle.wiener_estimate_from_start`,
+    the Wiener-Hopf equations from the noise responses, each sensor with the noise it carries in
+    the runs: :func:`sensor_noise_variances`): ``fit_mse_oracle``, a bound on FIT_mse for any
+    estimate from these sensors started there, and ``fit_energy_oracle``, a reference for FIT_E.
+    Kept like :func:`oracle_metrics` (``<cache>/oracle``, keyed by the sensors too), so the jobs
+    of a sweep over the learning section share it. Raises ``ValueError`` past ``limits.memory_gib``.
+    """
+    names = tuple(names)
+    if not provides(cfg.solver.name, "noise_response"):
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
+    if pr.content_id is None or test.content_id is None:
+        return _sensors_oracle_metrics(cfg, plan, test, pr, cache_root, names)
+    key = {"solver": dataclasses.asdict(cfg.solver), "pod": pr.content_id, "k": pr.pod.k, "test": test.content_id,
+           "window": list(plan.window), "val_i0": plan.val_i0, "memory_gib": cfg.limits.memory_limit_gib(),
+           "sensors": list(names)}
+    held: dict[str, Any] = {}
+
+    def compute() -> dict[str, np.ndarray]:
+        held.update(_sensors_oracle_metrics(cfg, plan, test, pr, cache_root, names))
+        return {k: np.asarray(v) for k, v in held.items()}
+
+    arrays = cached_arrays(cache_root / "oracle" / f"oracle-sensors-{config_hash(key)}", compute,
+                           what=f"Wiener oracle from {' '.join(names)}")
+    return held or {k: v.item() for k, v in arrays.items()}
+
+
+def _sensors_oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path,
+                            names: tuple[str, ...]) -> dict[str, Any]:
+    resp = noise_response(cfg, cache_root)
+    if resp is None:
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
+    h_z = np.stack([resp.sensor(name) for name in names])  # (m, n_w, K+1)
+    a, b = plan.window
+    n0 = plan.val_i0
+    times = np.arange(a, b) - n0  # samples since the start at each time of the window
+    n_w, n_lags = h_z.shape[1:]
+    need = oracle_mod.from_start_bytes(len(names), int(times.max()), times.size, n_lags, pr.pod.k, n_w) / 2**30
+    limit = cfg.limits.memory_limit_gib()
+    if need > limit:
+        raise ValueError(f"the Wiener oracle from {' '.join(names)} needs {need:.3g} GiB ({times.max()} samples of "
+                         f"{len(names)} sensors), more than limits.memory_gib={limit:.3g}; raise limits.memory_gib "
+                         "to compute it")
+    log.info("Wiener oracle from %s: %d samples from the start, %.3g GiB", " ".join(names), times.max(), need)
+    z = lse_mod.sensor_matrix(test.s, test.sensors, names, key="the oracle's sensors")[:, n0:]
+    Y_o = oracle_mod.wiener_estimate_from_start(h_z, _output_responses(resp, pr), z, times, W=resp.W,
+                                                G=sensor_noise_variances(cfg, resp, names),
+                                                running=None if resp.spinup is None else resp.spinup + n0)
+    return {
+        "fit_energy_oracle": val.fit_percent(val.energy(pr.Y_test)[a:b], val.energy(Y_o)),
+        "fit_mse_oracle": val.fit_mse(pr.Y_test[:, a:b], Y_o),  # the FIT the oracle bounds
     }
 
 

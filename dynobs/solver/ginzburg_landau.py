@@ -290,7 +290,7 @@ def true_system(cfg: Config) -> TrueSystem:
 
 def noise_response(cfg: Config, *, data_dir: Path | None = None, progress: bool = False,
                    tol: float = 1e-12) -> NoiseResponse:
-    """Responses of s and of the snapshots to a unit pulse of each noise sub-step (for the oracle).
+    """Responses of s, cp and the snapshots to a unit pulse of each noise sub-step (for the oracles).
 
     Lags 0..K with K the first lag where the state response has fallen below ``tol`` of its
     peak (the system is globally stable); lag 0 is zero. ``data_dir`` and ``progress`` are
@@ -301,11 +301,12 @@ def noise_response(cfg: Config, *, data_dir: Path | None = None, progress: bool 
     h = cfg.dt / cfg.n_sub
     A, X = d["A_d"], d["B_d"] * np.sqrt(cfg.W / h)
     _, _, M = snapshot_layout(cfg)
-    C_s = d["C_s"]
-    hs, snaps = [np.zeros(X.shape[1])], [np.zeros((X.shape[1], M.shape[0]))]
+    C_s, C_cp = d["C_s"], d["C_cp"]
+    hs, hcp, snaps = [np.zeros(X.shape[1])], [np.zeros(X.shape[1])], [np.zeros((X.shape[1], M.shape[0]))]
     peak = 0.0
     for _ in range(200000):
         hs.append(C_s @ X)
+        hcp.append(C_cp @ X)
         snaps.append((M @ X).T)
         size = float(np.abs(X).max())
         peak = max(peak, size)
@@ -313,7 +314,8 @@ def noise_response(cfg: Config, *, data_dir: Path | None = None, progress: bool 
             break
         X = A @ X
     snap = np.stack(snaps, axis=1)  # (n_w, K+1, n_space)
-    return NoiseResponse(np.stack(hs, axis=1), tuple(snap), 1.0)
+    h_s = np.stack(hs, axis=1)
+    return NoiseResponse(h_s, tuple(snap), 1.0, {"s": h_s, "cp": np.stack(hcp, axis=1)}, spinup=0)  # from rest
 
 
 def _actuator_signal(u: np.ndarray | None, n_time: int) -> np.ndarray | None:

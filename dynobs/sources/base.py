@@ -32,7 +32,8 @@ The optional capabilities and the functions they stand for:
 ``simulate``        ``simulate(cfg, *, n_time, rng, path, progress=True[, u])``: the forced
                     run from rest, written with :class:`dynobs.data.DatasetWriter`
 ``noise_response``  ``noise_response(cfg, *, data_dir, progress)`` -> :class:`NoiseResponse`
-                    (the Wiener oracle and ``solver.sensor_noise`` need var(s))
+                    (the Wiener oracles and ``solver.sensor_noise`` need var(s)), with
+                    the response of every sensor of its datasets by name
 ``actuator``        ``actuator_response(cfg, *, cache_dir, progress)`` -> :class:`InputResponse`
                     and ``simulate(..., u=array)`` (§6 of [1])
 ``closed_loop``     ``simulate_closed_loop(cfg, controller, *, n_time, rng, ...)``
@@ -65,7 +66,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
 
@@ -227,16 +228,35 @@ class NoiseResponse:
         Responses of the snapshot vector (may be read-only memmaps).
     W : float
         Variance of each noise input.
+    sensors : dict name -> (n_w, K+1) ndarray
+        Responses of every sensor the source gives (``s`` among them), by signal name, lag
+        0..K (the oracle from several sensors); may be empty for a source that gives s only.
+    spinup : int or None
+        Samples of forcing its datasets have had at their first sample since the flow was at rest
+        (0: simulated from rest at t = 0); None: stationary from their start.
     """
 
     s: np.ndarray
     snapshots: tuple
     W: float
+    sensors: dict = field(default_factory=dict)
+    spinup: int | None = None
 
     @property
     def sensor_variance(self) -> float:
         """Stationary variance of the noise-free sensor, W sum_i sum_j h_s,i(j)^2."""
         return float(self.W * np.sum(np.asarray(self.s, float) ** 2))
+
+    def sensor(self, name: str) -> np.ndarray:
+        """The response (n_w, K+1) of the sensor ``name`` (``s``: :attr:`s`).
+
+        Raises ``ValueError`` naming the sensors there are if the source gave none of that name.
+        """
+        if name == "s":
+            return np.atleast_2d(np.asarray(self.s, float))
+        if name not in self.sensors:
+            raise ValueError(f"the noise response has no sensor {name!r} (it has: {['s', *sorted(set(self.sensors) - {'s'})]})")
+        return np.atleast_2d(np.asarray(self.sensors[name], float))
 
 
 @dataclass(frozen=True)

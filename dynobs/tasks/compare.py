@@ -2,8 +2,9 @@
 
 data (cached) -> POD (§4.2, cached) -> each estimator of ``compare.estimators`` fitted on
 the learning run and run on the testing run (:mod:`dynobs.compare.estimators`) ->
-validation (FIT (4.9) of E, y_1, y_10, y_20, c_p; field error at ``compare.field_at``;
-transient; parameters; seconds) -> the studies (Galerkin model against k and the
+validation (FIT (4.9) of E, y_1, y_10, y_20, c_p, the mean-square FIT of Y; field error at
+``compare.field_at``; transient; parameters; seconds; for each observer the Wiener oracle from
+exactly its sensors) -> the studies (Galerkin model against k and the
 impulse-response sampling, §3.3; time-delay LSE against q) -> the claims of §5 checked
 against the numbers (:mod:`dynobs.compare.claims`).
 
@@ -151,7 +152,32 @@ def validate_estimate(d: CompareData, Y_est: np.ndarray, C_p: np.ndarray) -> val
     a, b = p.window
     k = d.pr.Y_test.shape[0]
     v.metrics["fit_y20"] = val.fit_percent(d.pr.Y_test[19, a:b], Y_est[19, a:b]) if k >= 20 else float("nan")
+    v.metrics["fit_mse"] = val.fit_mse(d.pr.Y_test[:, a:b], Y_est[:, a:b])
     return v
+
+
+#: what the oracle of an observer adds to its row of the table
+ORACLE_KEYS = ("fit_energy_oracle", "fit_mse_oracle")
+
+
+def observer_oracle(d: CompareData, sensors: tuple[str, ...]) -> dict[str, Any]:
+    """The Wiener oracle from exactly the sensors of an observer, on its testing run, window and start.
+
+    :func:`dynobs.stages.sensors_oracle_metrics`, one sensor or several, each with the noise it
+    carries in the run: ``fit_mse_oracle``, a bound on the observer's FIT_mse (the least mean-square
+    error of Y from the same samples of the same sensors), and ``fit_energy_oracle``, a reference
+    for its FIT_E (the FIT of the energy, which the oracle does not minimise). An oracle that
+    cannot be formed (the memory limit, a Gram that is not positive definite, no noise responses)
+    is reported in ``oracle_error``, never fatal.
+    """
+    try:
+        m = S.sensors_oracle_metrics(d.cfg, d.plan, d.test, d.pr, d.cache_root, tuple(sensors))
+    except ValueError as exc:  # numpy's LinAlgError is a ValueError
+        log.warning("the Wiener oracle from %s could not be computed: %s", " ".join(sensors), exc)
+        return {"oracle_error": str(exc).splitlines()[0]}
+    if "oracle" in m:
+        return {"oracle_error": m["oracle"]}
+    return {k: m[k] for k in ORACLE_KEYS if k in m}
 
 
 def field_errors(d: CompareData, Y_est: np.ndarray) -> dict[str, float]:
@@ -166,11 +192,14 @@ def field_errors(d: CompareData, Y_est: np.ndarray) -> dict[str, float]:
     return out
 
 
-def table_row(name: str, e: EstimatorConfig, est: Estimate, v: val.Validation, errors: dict) -> dict:
-    """The comparison table's row of one estimator."""
+def table_row(name: str, e: EstimatorConfig, est: Estimate, v: val.Validation, errors: dict,
+              oracle: dict | None = None) -> dict:
+    """The comparison table's row of one estimator (``oracle``: :func:`observer_oracle`, for an observer)."""
     row = {"estimator": name, "kind": e.kind, "layout": e.layout, "n_sensors": len(est.sensors),
            "sensors": " ".join(est.sensors), "q": e.q if e.kind == "lse" else None}
     row.update({k: v.metrics[k] for k in FIT_KEYS})
+    row["fit_mse"] = v.metrics["fit_mse"]
+    row.update(oracle or {})
     row.update(errors)
     row.update({"t_trans": v.metrics["t_trans"], "n_parameters": est.n_parameters, "seconds_fit": est.seconds_fit,
                 "seconds_run": est.seconds_run, "requires": est.requires})
@@ -279,8 +308,15 @@ def run(cfg: RunConfig, plan: Plan) -> CompareResult:
             est = RUNNERS[e.kind](d, e)
             v = validate_estimate(d, est.Y_est, C_p)
         configs[name], estimates[name], validations[name] = e, est, v
-        table.append(table_row(name, e, est, v, field_errors(d, est.Y_est)))
+        oracle = None
+        if e.kind == "observer":
+            with timer(f"oracle_{name}"):
+                oracle = observer_oracle(d, est.sensors)
+        table.append(table_row(name, e, est, v, field_errors(d, est.Y_est), oracle))
         log.info("  FIT_E %.2f, y1 %.2f, y10 %.2f", v.metrics["fit_energy"], v.metrics["fit_y1"], v.metrics["fit_y10"])
+        if oracle and "oracle_error" not in oracle:
+            log.info("  its oracle: FIT_E %.2f (a reference), FIT_mse %.3f against %.3f (a bound)",
+                     oracle["fit_energy_oracle"], v.metrics["fit_mse"], oracle["fit_mse_oracle"])
     fields = []
     for t in cfg.compare.field_at:
         n = test.index_of(t, key="compare.field_at")

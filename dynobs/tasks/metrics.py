@@ -132,13 +132,16 @@ CONTROL = spec(
 COMPARE_COLUMNS = ("fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp", "t_trans", "n_parameters", "n_sensors",
                    "q", "rho_A_s", "rho_A_w", "growth_rate", "galerkin_k", "n_impulse_snapshots", "stability",
                    "seconds_fit", "seconds_run")
+#: the columns of the comparison table an observer adds: the mean-square FIT of every estimator, and each
+#: observer's Wiener oracle from its sensors (dynobs.tasks.compare.observer_oracle) or why it has none
+COMPARE_ORACLE_COLUMNS = ("fit_mse", "fit_energy_oracle", "fit_mse_oracle", "oracle_error")
 COMPARE = spec(
     always=("pod_energy_10", "primary", "seconds_data", "seconds_pod", "seconds_q_study"),
     optional=("fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp", "t_trans", "n_parameters", "n_sensors", "q",
               "rho_A_s", "rho_A_w", "growth_rate", "galerkin_k", "n_impulse_snapshots", "stability",
-              "seconds_galerkin_study"),
-    patterns=(rf"(?:{'|'.join(COMPARE_COLUMNS)})_\w+", r"field_error_[0-9.e+-]+(?:_\w+)?",
-              r"field_error_projection_[0-9.e+-]+", r"seconds_estimator_\w+"),
+              "seconds_galerkin_study", *COMPARE_ORACLE_COLUMNS),
+    patterns=(rf"(?:{'|'.join(COMPARE_COLUMNS + COMPARE_ORACLE_COLUMNS)})_\w+", r"field_error_[0-9.e+-]+(?:_\w+)?",
+              r"field_error_projection_[0-9.e+-]+", r"seconds_estimator_\w+", r"seconds_oracle_\w+"),
 )
 
 #: task name -> its metrics

@@ -50,7 +50,7 @@ from dynobs.data import DatasetWriter, config_hash, save_npz_atomic
 from dynobs.progress import progress as progress_bar
 from dynobs.sources.base import NoiseResponse
 
-from .config import Config, config_dict, validate
+from .config import Config, config_dict, signal_names, validate
 from .operators import BlasiusSystem, build_system
 from .responses import ImpulseResponse, _load_checkpoint, impulse_response, system_key
 from .responses import impulse_cache_dir as _impulse_cache_dir
@@ -79,7 +79,9 @@ def noise_response(cfg: Config, *, data_dir: Path | str, progress: bool = False)
     Returns
     -------
     dynobs.sources.base.NoiseResponse
-        One noise input: s (1, K+1), snapshots ((K+1, n_space),), W.
+        One noise input: s (1, K+1), snapshots ((K+1, n_space),), W, and every sensor of
+        :func:`~.config.signal_names` (``s``, ``cp``, the arrays; the rows of the cached
+        ``signals.npy``), each (1, K+1), and the spin-up of the datasets (``solver.t_spinup``).
     """
     validate(cfg)
     cache = _impulse_cache_dir(cfg, Path(data_dir) / "dataset")
@@ -90,7 +92,13 @@ def noise_response(cfg: Config, *, data_dir: Path | str, progress: bool = False)
     else:
         log.info("computing the impulse response of the noise source for the oracle")
         ir = impulse_response(build_system(cfg), cache_dir=cache, progress=progress)
-    return NoiseResponse(ir.signals[:1], (ir.snapshots,), float(cfg.W))
+    names = signal_names(cfg)
+    if len(names) != ir.signals.shape[0]:
+        raise ValueError(f"the impulse response of w holds {ir.signals.shape[0]} sensor rows, expected "
+                         f"{len(names)} (solver.sensor_arrays give {names}); clear solver.impulse_cache")
+    sensors = {name: ir.signals[i : i + 1] for i, name in enumerate(names)}
+    return NoiseResponse(ir.signals[:1], (ir.snapshots,), float(cfg.W), sensors,
+                         spinup=int(round(cfg.t_spinup / cfg.dt)))  # the datasets start from rest (draw_noise)
 
 
 # ---------------------------------------------------------------------------
