@@ -1,4 +1,4 @@
-"""The best possible observer: the causal Wiener predictor of the POD coefficients from s.
+"""The best possible observer: the causal Wiener predictor of the POD coefficients from s (or several sensors).
 
 The forcing w(n) is white (variance W per input), the flow is linear and time
 invariant, and the sensor noise g(n) is white (variance G, Eq. 3.4a of [1]). With the
@@ -25,6 +25,14 @@ needs a state-space model, which the Blasius solver has only as a 10^5-state ope
 With G = 0 the spectrum of s vanishes outside the Tollmien-Schlichting band; a floor
 of ``floor`` times var(s) is added so that log Phi_s stays finite (the Kalman filter of
 :mod:`dynobs.kalman` regularises G = 0 in the same spirit).
+
+From several sensors z (m of them, each with its own white noise) the same least-mean-square
+problem is solved in the time domain: :func:`wiener_predictor_sensors` solves the Wiener-Hopf
+equations of the stationary predictor truncated at n_taps lags (block-Toeplitz, from the exact
+correlations of the noise responses), and :func:`wiener_estimate_from_start` gives, at each n,
+the conditional mean of Y(n) given z(0), ..., z(n-1), the samples an observer started from rest
+at 0 has seen (the runs' own start from rest included): the oracle of each observer of the
+comparison (:mod:`dynobs.tasks.compare`).
 
 References
 ----------
@@ -375,17 +383,16 @@ def wiener_estimate_from_start(h_z: np.ndarray, h_Y: np.ndarray, z: np.ndarray, 
     del d
     start = None if running is None else int(running)
     if start is not None and start < K1 - 1:  # the start-up part: rows i with i + running < K
-        h = h_z.transpose(2, 0, 1)  # (K+1, m, n_w)
-        tau = np.arange(-(P - 1), P)  # i - j
-        tail = np.zeros((m, m, tau.size))  # W sum_{r > rho} h_a(r) h_b(r - tau)
+        h = np.zeros((K1 + 2 * P, m, n_w))  # h[P + lag], zero outside the lags 0..K
+        h[P : P + K1] = h_z.transpose(2, 0, 1)
+        tail = np.zeros((m, 2 * P - 1, m))  # [a, P - 1 + tau, b] = W sum_{r > rho} h_a(r) h_b(r - tau), |tau| < P
         for rho in range(K1 - 2, start - 1, -1):
             r = rho + 1
-            q = r - tau
-            ok = (q >= 0) & (q < K1)
-            tail[:, :, ok] += W * np.einsum("aw,tbw->abt", h[r], h[q[ok]])
+            seg = h[r + 1 : r + 2 * P][::-1]  # h(r - tau) for tau = -(P-1)..P-1
+            tail += W * np.tensordot(h[P + r], seg, axes=([1], [2]))
             i = rho - start  # the row of z whose time since the start is rho
             if i < P:
-                S[i] -= tail[:, :, i - lag + P - 1].transpose(0, 2, 1)  # (m, P, m) = [a, j, b]
+                S[i] -= tail[:, i : i + P][:, ::-1]  # tau = i - j for j = 0..P-1
     var = np.diag(Rz[:, :, 0]).copy()
     noise = np.maximum(G, floor * var)
     S[lag, :, lag, :] += np.diag(noise)[None]
@@ -396,24 +403,17 @@ def wiener_estimate_from_start(h_z: np.ndarray, h_Y: np.ndarray, z: np.ndarray, 
     X = sla.solve_triangular(L, E, lower=True, trans="T", overwrite_b=True, check_finite=False)
     del L, E
     # Cov(Y(n), z(j)) = R_Yz(n - j) less its start-up part (n + running < K)
-    C = RYz[:, :, : P + 1].copy()  # [k, b, tau], tau = n - j = 1..n
+    C = RYz[:, :, : P + 1].transpose(0, 2, 1).copy()  # [k, tau, b], tau = n - j = 0..P
     out = np.empty((k, times.size))
-    tailY = np.zeros((k, m, P + 1))
-    hYr = h_Y.transpose(2, 0, 1)  # (K+1, k, n_w)
-    hz = h_z.transpose(2, 0, 1)
-    order = np.argsort(-times)  # the start-up part grows as rho falls: latest times first
-    rho_done = K1 - 1  # tailY holds sum_{r > rho_done}
-    tau1 = np.arange(P + 1)
-    for t in order:
+    hY = h_Y.transpose(2, 0, 1)  # (K+1, k, n_w)
+    hz = np.zeros((K1 + P, m, n_w))  # hz[P + lag]
+    hz[P:] = h_z.transpose(2, 0, 1)
+    rho_done = K1 - 1  # C holds the covariances less sum_{r > rho_done}
+    for t in np.argsort(-times):  # the start-up part grows as rho falls: latest times first
         n = int(times[t])
-        if start is not None:
-            rho = n + start
-            while rho_done > rho:
-                r = rho_done
-                q = r - tau1
-                ok = (q >= 0) & (q < K1)
-                tailY[:, :, ok] += W * np.einsum("kw,tbw->kbt", hYr[r], hz[q[ok]])
-                rho_done -= 1
-        Cn = C[:, :, n:0:-1] - tailY[:, :, n:0:-1]  # tau = n - j for j = 0..n-1
-        out[:, t] = np.einsum("kbj,jb->k", Cn, X[: m * n, t].reshape(n, m))
+        while start is not None and rho_done > n + start:
+            r = rho_done
+            C -= W * np.tensordot(hY[r], hz[r : r + P + 1][::-1], axes=([1], [2]))  # h_z(r - tau), tau = 0..P
+            rho_done -= 1
+        out[:, t] = C[:, n:0:-1].reshape(k, n * m) @ X[: m * n, t]  # tau = n - j for j = 0..n-1
     return out

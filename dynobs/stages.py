@@ -116,6 +116,8 @@ def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
     _check_finite_once(ds, key=f"data ({role} run, seed {seed})")
     if G > 0:
         ds = add_sensor_noise(ds, G, np.random.default_rng([cfg.solver.sensor_noise_seed, seed]))
+        if cfg.data.sensor_noise_on == "all":
+            ds = add_noise_to_other_sensors(cfg, ds, seed, noise_response(cfg, cache_root))
     return ds
 
 
@@ -136,6 +138,23 @@ def sensor_noise_variance(cfg: RunConfig, cache_root: Path) -> float:
 def add_sensor_noise(ds: Dataset, G: float, rng: np.random.Generator) -> Dataset:
     """The dataset with white noise g(n) ~ N(0, G) added to s (Eq. 3.4a), drawn from ``rng``."""
     return dataclasses.replace(ds, s=ds.s + np.sqrt(G) * rng.standard_normal(ds.n_time))
+
+
+def noisy_sensors(ds: Dataset) -> list[str]:
+    """The sensors besides s that ``data.sensor_noise_on=all`` makes noisy: every signal but the actuator's u."""
+    return sorted(name for name in ds.sensors if name != "u")
+
+
+def add_noise_to_other_sensors(cfg: RunConfig, ds: Dataset, seed: int, resp: NoiseResponse) -> Dataset:
+    """The dataset with independent white noise on every sensor of :func:`noisy_sensors`, of variance
+    G_i = ``solver.sensor_noise`` var(sensor_i) (the stationary variance of its noise response), the
+    i-th drawn from the generator of (``solver.sensor_noise_seed``, ``seed``, i + 1)."""
+    sensors = dict(ds.sensors)
+    for i, name in enumerate(noisy_sensors(ds)):
+        G = cfg.solver.sensor_noise * resp.W * float(np.sum(resp.sensor(name) ** 2))
+        rng = np.random.default_rng([cfg.solver.sensor_noise_seed, seed, i + 1])
+        sensors[name] = np.asarray(sensors[name], float) + np.sqrt(G) * rng.standard_normal(ds.n_time)
+    return dataclasses.replace(ds, sensors=sensors)
 
 
 def _check_finite_once(ds: Dataset, *, key: str) -> None:
@@ -350,10 +369,13 @@ def _output_responses(resp: NoiseResponse, pr: PODResult) -> np.ndarray:
 
 
 def sensor_noise_variances(cfg: RunConfig, resp: NoiseResponse, names: tuple[str, ...]) -> np.ndarray:
-    """G of each sensor of ``names`` as the runs carry it (:func:`get_datasets`): ``solver.sensor_noise``
-    var(s) on s (Eq. 3.4a, :func:`add_sensor_noise`), none on the other sensors; (m,)."""
-    G = cfg.solver.sensor_noise * resp.sensor_variance
-    return np.array([G if name == "s" else 0.0 for name in names])
+    """G of each sensor of ``names`` as the runs carry it (:func:`get_run`): ``solver.sensor_noise``
+    var(s) on s (Eq. 3.4a, :func:`add_sensor_noise`); on the other sensors none, or with
+    ``data.sensor_noise_on=all`` ``solver.sensor_noise`` times their own variance
+    (:func:`add_noise_to_other_sensors`); (m,)."""
+    every = cfg.data.sensor_noise_on == "all"
+    return np.array([cfg.solver.sensor_noise * resp.W * float(np.sum(resp.sensor(name) ** 2))
+                     if name == "s" or (every and name != "u") else 0.0 for name in names])
 
 
 def sensors_oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path,
@@ -376,7 +398,7 @@ def sensors_oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODRes
         return _sensors_oracle_metrics(cfg, plan, test, pr, cache_root, names)
     key = {"solver": dataclasses.asdict(cfg.solver), "pod": pr.content_id, "k": pr.pod.k, "test": test.content_id,
            "window": list(plan.window), "val_i0": plan.val_i0, "memory_gib": cfg.limits.memory_limit_gib(),
-           "sensors": list(names)}
+           "sensors": list(names), "estimate": "from_start", "sensor_noise_on": cfg.data.sensor_noise_on}
     held: dict[str, Any] = {}
 
     def compute() -> dict[str, np.ndarray]:

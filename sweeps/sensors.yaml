@@ -2,9 +2,11 @@
 # Past the paper: the identified observer (ident.method=markov) from one, two and three wall sensors, on the
 # same testing run and POD basis: s alone (x = 200), s and x = 950 (layout f_text), s and x = 250 (two close
 # sensors), s, x = 550 and 950 (layout three); 10 learning sections t_init = t0 + i dt_section per point,
-# noise-free and with G / var(s) = 0.05 on s (solver.sensor_noise). One comparison table per job
-# (comparison.csv, fit_energy per estimator); data and POD from the shared cache.
-# Run (paper grid ~1 min per job after the cache, 20 jobs; solver=ginzburg_landau is not meant: it has
+# noise-free and with G / var(s) = 0.05 on s (solver.sensor_noise; data.sensor_noise_on=all: on every
+# sensor). One comparison table per job (comparison.csv: fit_energy and fit_mse per estimator, and each
+# observer's Wiener oracle from its own sensors, fit_energy_oracle and fit_mse_oracle, computed once per
+# sensor set and noise level); data and POD from the shared cache.
+# Run (paper grid ~3 s per job after the cache, 20 jobs; solver=ginzburg_landau is not meant: it has
 # no wall-sensor arrays):
 #   nice -n 10 python -m dynobs.run -m +sweep=sensors hydra.launcher.n_jobs=1
 # By hand: python -m dynobs.sweep <sweep dir>.

@@ -16,6 +16,8 @@ from dynobs.oracle import wiener_estimate_from_start, wiener_predictor, wiener_p
 from dynobs.solver import ginzburg_landau as gl
 from dynobs.tasks import compare as T_cmp
 
+from .conftest import compose
+
 
 @pytest.mark.parametrize("running", [None, 0, 5])
 def test_the_estimate_from_the_start_is_the_conditional_mean(running):
@@ -53,8 +55,6 @@ def test_the_estimate_from_the_start_is_the_conditional_mean(running):
 @pytest.fixture(scope="module")
 def gl_setup(tmp_path_factory):
     """The Ginzburg-Landau flow with G / var(s) = 0.205 on s: config, plan, testing run, POD, cache."""
-    from tests.conftest import compose
-
     cache = tmp_path_factory.mktemp("gl-oracle-sensors")
     cfg = OmegaConf.to_object(compose(["solver=ginzburg_landau", f"data.cache_dir={cache}", "progress=false",
                                        "solver.sensor_noise=0.205"]))
@@ -149,3 +149,22 @@ def test_every_source_with_noise_responses_gives_each_of_its_sensors():
     assert resp.sensor("cp").shape == resp.s.shape and np.abs(resp.sensor("cp")).max() > 0
     with pytest.raises(ValueError, match="no sensor 'x12'.*'cp'"):
         resp.sensor("x12")
+
+
+def test_every_sensor_can_carry_its_own_noise_and_the_oracle_knows_it(gl_setup):
+    """data.sensor_noise_on=all: cp gets independent noise of variance sensor_noise var(cp), s keeps its
+    own, and the oracle from (s, cp) is formed with both (lower than with a clean cp)."""
+    cfg, plan, test, pr, cache = gl_setup
+    every = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, sensor_noise_on="all"))
+    clean = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, sensor_noise=0.0))
+    _, test0 = P.get_datasets(clean, plan, cache)
+    _, test_all = P.get_datasets(every, plan, cache)
+    np.testing.assert_array_equal(test_all.s, test.s)  # s: the same noise as with sensor_noise_on=s
+    np.testing.assert_array_equal(test.sensors["cp"], test0.sensors["cp"])
+    g_cp, g_s = test_all.sensors["cp"] - test0.sensors["cp"], test_all.s - test0.s
+    resp = P.noise_response(cfg, cache)
+    G = P.sensor_noise_variances(every, resp, ("s", "cp"))
+    assert G[1] == pytest.approx(0.205 * resp.W * np.sum(resp.sensor("cp") ** 2))
+    assert np.var(g_cp) == pytest.approx(G[1], rel=0.1) and abs(np.corrcoef(g_cp, g_s)[0, 1]) < 0.1
+    noisy = P.sensors_oracle_metrics(every, plan, test_all, pr, cache, ("s", "cp"))["fit_mse_oracle"]
+    assert noisy < P.sensors_oracle_metrics(cfg, plan, test, pr, cache, ("s", "cp"))["fit_mse_oracle"]

@@ -255,7 +255,8 @@ class NoiseResponse:
         if name == "s":
             return np.atleast_2d(np.asarray(self.s, float))
         if name not in self.sensors:
-            raise ValueError(f"the noise response has no sensor {name!r} (it has: {['s', *sorted(set(self.sensors) - {'s'})]})")
+            have = ["s", *sorted(set(self.sensors) - {"s"})]
+            raise ValueError(f"the noise response has no sensor {name!r} (it has: {have})")
         return np.atleast_2d(np.asarray(self.sensors[name], float))
 
 

@@ -149,7 +149,7 @@ def write_control_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
 
 #: columns of the comparison table shown in report.md
 COMPARE_REPORT_COLUMNS = ("estimator", "kind", "layout", "n_sensors", "q", "fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp",
-                          "t_trans", "n_parameters", "seconds_fit")
+                          "fit_mse", "fit_energy_oracle", "fit_mse_oracle", "t_trans", "n_parameters", "seconds_fit")
 
 
 def _compare_figures(cfg, res, run_dir: Path) -> None:
@@ -252,7 +252,12 @@ def write_compare_artefacts(cfg: RunConfig, res, run_dir: Path) -> None:
              "||V - V_e|| / ||V|| on the snapshot window (projection floor "
              + ", ".join(f"{m.get('field_error_projection_' + c[12:], float('nan')):.3g} at t = {c[12:]}" for c in err)
              + ").", ""]
-    notes += _markdown(res.table, COMPARE_REPORT_COLUMNS + tuple(err) + ("rho_A_s", "rho_A_w"))
+    notes += _markdown(res.table, COMPARE_REPORT_COLUMNS + tuple(err) + ("rho_A_s", "rho_A_w", "oracle_error"))
+    if any("fit_mse_oracle" in r for r in res.table):
+        notes += ["", "fit_mse: the mean-square FIT of Y over the window. Each observer's oracle is the "
+                  "least-mean-square estimate of Y from every sample of its own sensors since validation.t_start (dynobs.oracle): "
+                  "fit_mse_oracle bounds its fit_mse (in expectation over the testing run's noise); fit_energy_oracle "
+                  "is a reference for its FIT_E, which the oracle does not minimise."]
     needs: dict[str, list[str]] = {}
     for r in res.table:
         needs.setdefault(r["requires"], []).append(r["estimator"])
