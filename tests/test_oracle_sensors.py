@@ -168,3 +168,34 @@ def test_every_sensor_can_carry_its_own_noise_and_the_oracle_knows_it(gl_setup):
     assert np.var(g_cp) == pytest.approx(G[1], rel=0.1) and abs(np.corrcoef(g_cp, g_s)[0, 1]) < 0.1
     noisy = P.sensors_oracle_metrics(every, plan, test_all, pr, cache, ("s", "cp"))["fit_mse_oracle"]
     assert noisy < P.sensors_oracle_metrics(cfg, plan, test, pr, cache, ("s", "cp"))["fit_mse_oracle"]
+
+
+def test_the_oracle_is_the_time_varying_kalman_predictor_of_the_true_system():
+    """On a small Ginzburg-Landau flow run from rest, the estimate from the start (at n0, with the flow
+    running since 0) is the Kalman predictor of the true sampled system started at n0 from the
+    covariance the state has then, P(n0) = sum_{i < n0} A^i Q A^iT, with its time-varying gain."""
+    cfg = dataclasses.replace(gl.Config(), n_points=60, sensor_noise=0.1)
+    ts, resp = gl.true_system(cfg), gl.noise_response(cfg)
+    rows = [3, 10, 17]  # three entries of the snapshot vector as the outputs
+    h_Y = np.stack(resp.snapshots)[:, :, rows].transpose(2, 0, 1)  # (k, n_w, K+1)
+    rng = np.random.default_rng(4)
+    n0, n_time = 40, 240
+    x, X = np.zeros(ts.A.shape[0]), np.empty((ts.A.shape[0], n_time))
+    for n in range(n_time):
+        X[:, n] = x
+        x = ts.A @ x + ts.B_w @ rng.standard_normal(ts.B_w.shape[1])
+    z = ts.C_s @ X + np.sqrt(ts.G) * rng.standard_normal((1, n_time))
+    times = np.arange(1, n_time - n0)
+    est = wiener_estimate_from_start(resp.s[None], h_Y, z[:, n0:], times, W=resp.W, G=ts.G, running=n0, floor=0.0)
+    Q = ts.W * ts.B_w @ ts.B_w.T
+    P_ = np.zeros_like(ts.A)
+    for _ in range(n0):
+        P_ = ts.A @ P_ @ ts.A.T + Q
+    xe, ref = np.zeros(ts.A.shape[0]), []
+    for n in range(n0, n_time - 1):  # x_e(n+1) from z(n0..n), the gain of P(n)
+        K = ts.A @ P_ @ ts.C_s.T / (ts.C_s @ P_ @ ts.C_s.T + ts.G)
+        xe = ts.A @ xe + K[:, 0] * (z[0, n] - ts.C_s[0] @ xe)
+        P_ = ts.A @ P_ @ ts.A.T + Q - K @ (ts.C_s @ P_ @ ts.A.T)
+        ref.append(ts.M_snap[rows] @ xe)
+    ref = np.array(ref).T
+    np.testing.assert_allclose(est, ref, atol=1e-9 * np.abs(ref).max())
