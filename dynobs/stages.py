@@ -5,7 +5,7 @@ data (§2):    one run of a source (simulated once and cached by content, checke
 POD (§4.2):   the basis of the learning run's snapshots, on the whole snapshot window or on
               a part of it (§6), and the coefficients of both runs (4.2a), cached
 ident (§4.4): the observer (4.3) identified from s to Y on the learning section
-oracle:       the causal Wiener predictor from s on the testing run (a reference)
+oracle:       the causal Wiener predictor from s, or from several sensors, on the testing run (a reference)
 
 The tasks (:mod:`dynobs.tasks`) call these downward; nothing here knows which task runs,
 and nothing here imports matplotlib or rerun.
@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import ident as ident_mod
+from . import lse as lse_mod
 from . import observer as obs
 from . import oracle as oracle_mod
 from . import pod as pod_mod
@@ -115,6 +116,8 @@ def get_run(cfg: RunConfig, role: str, seed: int, n_time: int, cache_root: Path,
     _check_finite_once(ds, key=f"data ({role} run, seed {seed})")
     if G > 0:
         ds = add_sensor_noise(ds, G, np.random.default_rng([cfg.solver.sensor_noise_seed, seed]))
+        if cfg.data.sensor_noise_on == "all":
+            ds = add_noise_to_other_sensors(cfg, ds, seed, noise_response(cfg, cache_root))
     return ds
 
 
@@ -135,6 +138,23 @@ def sensor_noise_variance(cfg: RunConfig, cache_root: Path) -> float:
 def add_sensor_noise(ds: Dataset, G: float, rng: np.random.Generator) -> Dataset:
     """The dataset with white noise g(n) ~ N(0, G) added to s (Eq. 3.4a), drawn from ``rng``."""
     return dataclasses.replace(ds, s=ds.s + np.sqrt(G) * rng.standard_normal(ds.n_time))
+
+
+def noisy_sensors(ds: Dataset) -> list[str]:
+    """The sensors besides s that ``data.sensor_noise_on=all`` makes noisy: every signal but the actuator's u."""
+    return sorted(name for name in ds.sensors if name != "u")
+
+
+def add_noise_to_other_sensors(cfg: RunConfig, ds: Dataset, seed: int, resp: NoiseResponse) -> Dataset:
+    """The dataset with independent white noise on every sensor of :func:`noisy_sensors`, of variance
+    G_i = ``solver.sensor_noise`` var(sensor_i) (the stationary variance of its noise response), the
+    i-th drawn from the generator of (``solver.sensor_noise_seed``, ``seed``, i + 1)."""
+    sensors = dict(ds.sensors)
+    for i, name in enumerate(noisy_sensors(ds)):
+        G = cfg.solver.sensor_noise * resp.W * float(np.sum(resp.sensor(name) ** 2))
+        rng = np.random.default_rng([cfg.solver.sensor_noise_seed, seed, i + 1])
+        sensors[name] = np.asarray(sensors[name], float) + np.sqrt(G) * rng.standard_normal(ds.n_time)
+    return dataclasses.replace(ds, sensors=sensors)
 
 
 def _check_finite_once(ds: Dataset, *, key: str) -> None:
@@ -327,7 +347,7 @@ def _oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, ca
         raise ValueError(f"the Wiener oracle's frequency grid needs {need:.3g} GiB ({n_lags} lags of the noise "
                          f"response), more than limits.memory_gib={limit:.3g}; raise limits.memory_gib to compute it")
     log.info("Wiener oracle: %d lags of the noise response, frequency grid %.3g GiB", n_lags, need)
-    h_Y = np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)  # (k, n_w, K+1)
+    h_Y = _output_responses(resp, pr)
     G = cfg.solver.sensor_noise * resp.sensor_variance
     wp = oracle_mod.wiener_predictor(resp.s, h_Y, W=resp.W, G=G)
     a, b = plan.window
@@ -343,6 +363,80 @@ def _oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, ca
         "oracle_innovation_variance": wp.innovation_variance / wp.sensor_variance,
         "sensor_variance": resp.sensor_variance,
         "sensor_noise_G": G,
+    }
+
+
+def _output_responses(resp: NoiseResponse, pr: PODResult) -> np.ndarray:
+    """Responses of the POD coefficients to each noise input (Eq. 4.2a on the snapshot responses), (k, n_w, K+1)."""
+    return np.stack([pod_mod.project(pr.pod, np.asarray(snap).T) for snap in resp.snapshots], axis=1)
+
+
+def sensor_noise_variances(cfg: RunConfig, resp: NoiseResponse, names: tuple[str, ...]) -> np.ndarray:
+    """G of each sensor of ``names`` as the runs carry it (:func:`get_run`): ``solver.sensor_noise``
+    var(s) on s (Eq. 3.4a, :func:`add_sensor_noise`); on the other sensors none, or with
+    ``data.sensor_noise_on=all`` ``solver.sensor_noise`` times their own variance
+    (:func:`add_noise_to_other_sensors`); (m,)."""
+    every = cfg.data.sensor_noise_on == "all"
+    return np.array([cfg.solver.sensor_noise * resp.W * float(np.sum(resp.sensor(name) ** 2))
+                     if name == "s" or (every and name != "u") else 0.0 for name in names])
+
+
+def sensors_oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path,
+                           names: tuple[str, ...]) -> dict[str, Any]:
+    """FIT_E (4.9) and FIT_mse of the causal Wiener predictor from the sensors ``names`` on the testing run.
+
+    The oracle of an observer from one or several sensors: at each time of the validation window
+    the least-mean-square linear estimate of Y from every sample of these sensors since
+    ``validation.t_start``, where the observer starts from rest (:func:`dynobs.oracle.wiener_estimate_from_start`,
+    the Wiener-Hopf equations from the noise responses, each sensor with the noise it carries in
+    the runs: :func:`sensor_noise_variances`): ``fit_mse_oracle``, a bound on FIT_mse for any
+    estimate from these sensors started there, and ``fit_energy_oracle``, a reference for FIT_E.
+    Kept like :func:`oracle_metrics` (``<cache>/oracle``, keyed by the sensors too), so the jobs
+    of a sweep over the learning section share it. Raises ``ValueError`` past ``limits.memory_gib``.
+    """
+    names = tuple(names)
+    if not provides(cfg.solver.name, "noise_response"):
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
+    if pr.content_id is None or test.content_id is None:
+        return _sensors_oracle_metrics(cfg, plan, test, pr, cache_root, names)
+    key = {"solver": dataclasses.asdict(cfg.solver), "pod": pr.content_id, "k": pr.pod.k, "test": test.content_id,
+           "window": list(plan.window), "val_i0": plan.val_i0, "memory_gib": cfg.limits.memory_limit_gib(),
+           "sensors": list(names), "estimate": "from_start", "sensor_noise_on": cfg.data.sensor_noise_on}
+    held: dict[str, Any] = {}
+
+    def compute() -> dict[str, np.ndarray]:
+        held.update(_sensors_oracle_metrics(cfg, plan, test, pr, cache_root, names))
+        return {k: np.asarray(v) for k, v in held.items()}
+
+    arrays = cached_arrays(cache_root / "oracle" / f"oracle-sensors-{config_hash(key)}", compute,
+                           what=f"Wiener oracle from {' '.join(names)}")
+    return held or {k: v.item() for k, v in arrays.items()}
+
+
+def _sensors_oracle_metrics(cfg: RunConfig, plan: Plan, test: Dataset, pr: PODResult, cache_root: Path,
+                            names: tuple[str, ...]) -> dict[str, Any]:
+    resp = noise_response(cfg, cache_root)
+    if resp is None:
+        return {"oracle": f"not available: solver {cfg.solver.name!r} has no noise_response"}
+    h_z = np.stack([resp.sensor(name) for name in names])  # (m, n_w, K+1)
+    a, b = plan.window
+    n0 = plan.val_i0
+    times = np.arange(a, b) - n0  # samples since the start at each time of the window
+    n_w, n_lags = h_z.shape[1:]
+    need = oracle_mod.from_start_bytes(len(names), int(times.max()), times.size, n_lags, pr.pod.k, n_w) / 2**30
+    limit = cfg.limits.memory_limit_gib()
+    if need > limit:
+        raise ValueError(f"the Wiener oracle from {' '.join(names)} needs {need:.3g} GiB ({times.max()} samples of "
+                         f"{len(names)} sensors), more than limits.memory_gib={limit:.3g}; raise limits.memory_gib "
+                         "to compute it")
+    log.info("Wiener oracle from %s: %d samples from the start, %.3g GiB", " ".join(names), times.max(), need)
+    z = lse_mod.sensor_matrix(test.s, test.sensors, names, key="the oracle's sensors")[:, n0:]
+    Y_o = oracle_mod.wiener_estimate_from_start(h_z, _output_responses(resp, pr), z, times, W=resp.W,
+                                                G=sensor_noise_variances(cfg, resp, names),
+                                                running=None if resp.spinup is None else resp.spinup + n0)
+    return {
+        "fit_energy_oracle": val.fit_percent(val.energy(pr.Y_test)[a:b], val.energy(Y_o)),
+        "fit_mse_oracle": val.fit_mse(pr.Y_test[:, a:b], Y_o),  # the FIT the oracle bounds
     }
 
 
