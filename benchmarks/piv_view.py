@@ -19,7 +19,7 @@ of the noisy testing view (what the experiment can measure) and against the nois
 projected on the same POD basis (the flow's).
 
     nice -n 10 python benchmarks/piv_view.py [--cache outputs/cache] [--out outputs/bench]
-        [--levels 0,0.02,0.05,0.1,0.2,0.5,1]
+        [--levels 0,0.02,0.05,0.1,0.2,0.5,1] [--noise-models auto,none]
 """
 
 from __future__ import annotations
@@ -92,7 +92,10 @@ def fits(cfg, cache: Path, clean_test: np.ndarray) -> tuple[float, float, int]:
     plan = make_plan(cfg)
     learn, test = P.get_datasets(cfg, plan, cache)
     pr = P.get_pod(cfg, plan, learn, test, cache)
-    _, observer = P.identify_observer(cfg, plan, learn, pr)
+    model, observer = P.identify_observer(cfg, plan, learn, pr)
+    print(f"    ident.noise_model={cfg.ident.noise_model}: noise_modelled {model.info.get('noise_modelled')}, "
+          f"whiteness {model.info.get('noise_whiteness', float('nan')):.3g}, "
+          f"explained {model.info.get('noise_explained', float('nan')):.3g}", flush=True)
     C_p = obs.c_least_squares(learn.sensors["cp"][plan.section], pr.Y_learn[:, plan.section])
     out = []
     for Y in (pr.Y_test, pod_mod.project(pr.pod, clean_test.T)):
@@ -109,6 +112,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("outputs/bench"))
     ap.add_argument("--levels", default="0,0.02,0.05,0.1,0.2,0.5,1")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--noise-models", default="auto", help="ident.noise_model values to run at each level")
     args = ap.parse_args()
     levels = [float(v) for v in args.levels.split(",")]
     out = (args.out / "piv_view").resolve()
@@ -137,15 +141,17 @@ def main() -> None:
             (out / f"{name}.nc").unlink()
         fcfg = file_source.Config(path=str(out / f"learn-{level:g}.zarr"), path_test=str(out / f"test-{level:g}.zarr"),
                                   sensor="s", cp="cp")
-        f_noisy, f_clean, n_zero = fits(dataclasses.replace(cfg, solver=fcfg), out / "cache", clean_test)
-        rows.append((level, f_noisy, f_clean, n_zero, time.perf_counter() - t))
-        print(f"  level {level:g}: FIT_E {f_noisy:.3f} (noisy view), {f_clean:.3f} (clean view), "
-              f"{time.perf_counter() - t:.0f} s, load {os.getloadavg()[0]:.1f}", flush=True)
+        for nm in args.noise_models.split(","):
+            c = dataclasses.replace(cfg, solver=fcfg, ident=dataclasses.replace(cfg.ident, noise_model=nm))
+            f_noisy, f_clean, n_zero = fits(c, out / "cache", clean_test)
+            rows.append((f"{level:g} {nm}", f_noisy, f_clean, n_zero, time.perf_counter() - t))
+            print(f"  level {level:g} ({nm}): FIT_E {f_noisy:.3f} (noisy view), {f_clean:.3f} (clean view), "
+                  f"{time.perf_counter() - t:.0f} s, load {os.getloadavg()[0]:.1f}", flush=True)
         for name in ("learn", "test"):
             shutil.rmtree(out / f"{name}-{level:g}.zarr", ignore_errors=True)
-    print(f"\n{'noise / rms':>11} {'FIT_E noisy view':>17} {'FIT_E clean view':>17} {'zero-weight pts':>16} {'s':>5}")
+    print(f"\n{'noise / rms, model':>18} {'FIT_E noisy view':>17} {'FIT_E clean view':>17} {'zero-weight pts':>16} {'s':>5}")
     for level, f_noisy, f_clean, n_zero, sec in rows:
-        print(f"{level:11g} {f_noisy:17.3f} {f_clean:17.3f} {n_zero:16d} {sec:5.0f}")
+        print(f"{level:>18} {f_noisy:17.3f} {f_clean:17.3f} {n_zero:16d} {sec:5.0f}")
     print(f"k = {cfg.pod.k}, N_snap = {cfg.ident.n_snap}, ident.method = {cfg.ident.method}; "
           f"load average at end: {os.getloadavg()[0]:.1f}")
 
