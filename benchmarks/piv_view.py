@@ -94,7 +94,7 @@ def fits(cfg, cache: Path, clean_test: np.ndarray) -> tuple[float, float, int]:
     pr = P.get_pod(cfg, plan, learn, test, cache)
     model, observer = P.identify_observer(cfg, plan, learn, pr)
     print(f"    ident.noise_model={cfg.ident.noise_model}: noise_modelled {model.info.get('noise_modelled')}, "
-          f"whiteness {model.info.get('noise_whiteness', float('nan')):.3g}, "
+          f"colour {model.info.get('noise_colour', float('nan')):.3g}, "
           f"explained {model.info.get('noise_explained', float('nan')):.3g}", flush=True)
     C_p = obs.c_least_squares(learn.sensors["cp"][plan.section], pr.Y_learn[:, plan.section])
     out = []

@@ -1,4 +1,4 @@
-"""White sensor noise taken out of the Markov fit (dynobs.ident.noise): the whiteness test, the
+"""White sensor noise taken out of the Markov fit (dynobs.ident.noise): the whiteness measure, the
 noise estimate, the cross-validated horizon against direct fits, and on Ginzburg-Landau the
 mean-square FIT against the fit as measured and the oracle; noise-free runs unchanged bit for bit."""
 
@@ -21,12 +21,17 @@ def _ar1(rng, n, a, size=1):
     return x
 
 
-def test_the_whiteness_test_tells_white_from_coloured_residuals():
+def test_the_whiteness_measure_is_the_predictable_fraction_of_the_residual():
+    """AR(1) with coefficient a: its past predicts a^2 of its variance; white noise ~ lags / N."""
     rng = np.random.default_rng(0)
-    assert ident.ljung_box_ratio(rng.standard_normal(2000)) < 1.0
-    assert ident.ljung_box_ratio(_ar1(rng, 2000, 0.3)[0]) > 1.0
-    with pytest.raises(ValueError, match="more than 40 samples"):
-        ident.ljung_box_ratio(np.ones(30))
+    assert ident.colour(rng.standard_normal(20000)) < 0.002
+    for a in (0.3, 0.9):
+        assert ident.colour(_ar1(rng, 20000, a)[0]) == pytest.approx(a**2, abs=0.01)
+    # white noise with a small coloured part stays below the threshold, a mostly coloured residual does not
+    mixed = rng.standard_normal(2000) + 0.02 * _ar1(rng, 2000, 0.99)[0]  # 2 % of the variance coloured
+    assert ident.colour(mixed) < ident.noise.MAX_COLOUR < ident.colour(_ar1(rng, 2000, 0.5)[0])
+    with pytest.raises(ValueError, match="more than 80 samples"):
+        ident.colour(np.ones(50))
 
 
 def test_sensor_noise_is_modelled_only_where_the_residual_is_white():
@@ -46,11 +51,11 @@ def test_sensor_noise_is_modelled_only_where_the_residual_is_white():
     # an input that is not a sensor of the flow (the actuator): a NaN row, used as measured
     C_u = np.vstack([C[0], np.full(6, np.nan)])
     sn = ident.sensor_noise(u, y, C_u, "white")
-    assert sn.modelled.tolist() == [True, False] and np.isnan(sn.ljung_box[1])
+    assert sn.modelled.tolist() == [True, False] and np.isnan(sn.colour[1])
     # a white input the snapshots do not see at the same instant (an excitation): not a sensor
     w = rng.standard_normal(N)
     sn = ident.sensor_noise(w[None], y, np.linalg.lstsq(y.T, w, rcond=None)[0][None], "auto")
-    assert sn.ljung_box[0] < 1.0 and sn.explained[0] < 1.0 and not sn.modelled[0]
+    assert sn.colour[0] < ident.noise.MAX_COLOUR and sn.explained[0] < 1.0 and not sn.modelled[0]
     with pytest.raises(ValueError, match="ident.noise_model='gauss'"):
         ident.sensor_noise(u, y, C, "gauss")
     with pytest.raises(ValueError, match="C_sensors has shape"):
@@ -117,7 +122,7 @@ def _gl(compose_cfg, gl_cache, *overrides):
 def test_noise_free_runs_are_fitted_as_measured_bit_for_bit(compose_cfg, gl_cache):
     auto = _gl(compose_cfg, gl_cache)
     none = _gl(compose_cfg, gl_cache, "ident.noise_model=none")
-    assert auto.metrics["noise_modelled"] == 0 and auto.metrics["noise_whiteness"] > 1.0  # POD truncation: coloured
+    assert auto.metrics["noise_modelled"] == 0 and auto.metrics["noise_colour"] > 0.1  # POD truncation: coloured
     assert auto.metrics["fit_energy"] == none.metrics["fit_energy"]
     for a, b in zip((auto.observer.A_s, auto.observer.L, auto.observer.C), (none.observer.A_s, none.observer.L,
                                                                            none.observer.C)):

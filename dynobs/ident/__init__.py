@@ -10,7 +10,7 @@ Modules, in the order of the default method (``ident.method=markov``,
 ``horizons``  the one home of the horizon rules (feasibility and ranges), used by the plan and every method
 ``markov``    least-squares Markov parameters of the causal Wiener filter, past horizon by a criterion
 ``regularization``  priors on the Markov parameters with hyperparameters from the data
-``noise``     white sensor noise taken out of the fit (the sensor reconstructed from Y, a whiteness test)
+``noise``     white sensor noise taken out of the fit (the sensor reconstructed from Y, how coloured its residual is)
 ``realize``   stable realization from the input-weighted, zero-padded Hankel matrix
 ``flow``      the correction of C that keeps A~_w (4.8) stable
 ``subspace``  the paper's MOESP/N4SID (``ident.method=subspace``), with pole reflection
@@ -28,7 +28,7 @@ from .flow import FlowCorrection, stabilize_flow
 from .markov import MarkovFit, fpe_horizon, inputs_gram, lagged, lagged_gram, lagged_inputs, markov_parameters
 from .methods import METHODS, identify, identify_markov
 from .model import StateSpace, spectral_radius
-from .noise import SensorNoise, ljung_box_ratio, sensor_noise
+from .noise import SensorNoise, colour, sensor_noise
 from .realize import Realization, hankel_gram, stable_realization
 from .regularization import Prior, choose_prior
 from .refit import fit_input_matrices
@@ -41,5 +41,5 @@ __all__ = [
     "Realization", "stable_realization", "hankel_gram", "FlowCorrection", "stabilize_flow",
     "fit_input_matrices", "block_hankel", "estimate_delay", "max_past_horizon", "stabilize_poles",
     "INSTRUMENTS", "STABILIZE", "Horizons", "plan_horizons", "short_record_warning", "inputs_gram", "lagged_inputs",
-    "Prior", "choose_prior", "SensorNoise", "sensor_noise", "ljung_box_ratio",
+    "Prior", "choose_prior", "SensorNoise", "sensor_noise", "colour",
 ]

@@ -91,7 +91,8 @@ def identify_markov(
         D = 0, x0 = 0; ``rho_raw`` = rho(A) (no pole is moved); ``horizon_criterion`` as chosen
         or ``"given"``; ``info`` holds the A~_w correction (``rho_A_w_uncorrected``,
         ``n_flow_poles_mirrored``, ``max_rho_w``), ``n_output_sv_floored``, the criterion at P and,
-        with ``noise``, ``noise_whiteness`` (the first input's Ljung-Box ratio, < 1: white),
+        with ``noise``, ``noise_colour`` (the fraction of the first input's residual its past
+        predicts; white below :data:`dynobs.ident.noise.MAX_COLOUR`),
         ``noise_explained`` (its reconstruction's F ratio, > 1: resolved by the snapshots),
         ``noise_modelled`` (inputs whose noise is taken out) and ``sensor_noise_estimated`` (G of
         the first input, if modelled).
@@ -108,7 +109,7 @@ def identify_markov(
     if noise is not None:
         if noise.clean.shape != u.shape:
             raise ValueError(f"the sensor noise model has inputs {noise.clean.shape}, the data {u.shape}")
-        info.update(noise_whiteness=float(noise.ljung_box[0]), noise_explained=float(noise.explained[0]),
+        info.update(noise_colour=float(noise.colour[0]), noise_explained=float(noise.explained[0]),
                     noise_modelled=int(np.sum(noise.modelled)))
         if np.any(noise.modelled):  # fit the noisy inputs' filter from the clean ones (dynobs.ident.noise)
             u_measured, u, noise_var = u, noise.clean, noise.variance

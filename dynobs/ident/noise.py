@@ -28,13 +28,19 @@ convective delay. On the paper's flow, 10 sections at N_snap = 2000, FIT_E is 96
 is within 0.14 of the oracle's at G / var(s) = 0.1 (``benchmarks/ident_sections.py``).
 
 When it applies. The model is white noise independent of the flow on a sensor the
-snapshots resolve. Two tests at level :data:`WHITENESS_LEVEL` tell. The reconstruction must
-explain the input (an F test of C~ Y against chance): an input the snapshots do not see at
-the same instant (a white excitation, whose effect on the flow comes later) is not a
-sensor. And the residual r = s - C~ Y must be white (a Ljung-Box test of its first
-:data:`WHITENESS_LAGS` autocorrelations): coloured means flow the modes do not resolve (a
-noise-free sensor, whose residual is the truncation of the POD; a sensor outside the
-window) or coloured noise. Otherwise the input is used as measured. ``ident.noise_model``:
+snapshots resolve. Two tests tell. The reconstruction must explain the input (an F test of
+C~ Y against chance at level :data:`TEST_LEVEL`): an input the snapshots do not see at the
+same instant (a white excitation, whose effect on the flow comes later) is not a sensor.
+And the residual r = s - C~ Y must be white: the fraction of its variance that its own
+past predicts (an autoregression of order :data:`COLOUR_LAGS`) must stay below
+:data:`MAX_COLOUR`. Treating a small coloured part as noise costs at most what it would tell;
+a residual that is mostly coloured is flow the modes do not resolve (a noise-free sensor,
+whose residual is the truncation of the POD: 0.96 on the paper's flow, 0.11 on
+Ginzburg-Landau; a sensor outside the window) or coloured noise, and the input is then used
+as measured. A white residual scores ~COLOUR_LAGS / N (0.02 on the paper's sensors at
+N_snap = 2000, 0.027 for the sensor at x = 950, whose reconstruction leaves a little flow in
+it); a measure of size rather than a significance test, which would call any residual
+coloured on a long enough record. ``ident.noise_model``:
 
 ``auto``   model every input that passes both tests (noise-free records are fitted as before, bit for bit);
 ``white``  model every sensor with a reconstruction, white or not;
@@ -47,7 +53,6 @@ References
 ----------
 [1] Guzmán Iñigo, Sipp & Schmid, J. Fluid Mech. (2014).
 Bishop, Training with noise is equivalent to Tikhonov regularization, Neural Comput. 7 (1995).
-Ljung & Box, On a measure of lack of fit in time series models, Biometrika 65 (1978).
 """
 
 from __future__ import annotations
@@ -55,13 +60,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy import stats
 
 from .config import NOISE_MODELS
-#: autocorrelation lags of the whiteness test
-WHITENESS_LAGS = 20
-#: level of the whiteness test (the chance that a white residual is called coloured)
-WHITENESS_LEVEL = 1e-3
+#: order of the autoregression that measures how coloured a residual is
+COLOUR_LAGS = 20
+#: largest fraction of a residual's variance its past may predict for it to count as white noise
+MAX_COLOUR = 0.05
+#: level of the F test of the reconstruction (the chance that chance regressors pass it)
+TEST_LEVEL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -74,9 +82,9 @@ class SensorNoise:
         C~ Y for the modelled inputs, the input as measured for the others.
     variance : (n_u,) ndarray
         G of each modelled input, var(u_i - C~_i Y); 0 for the others.
-    ljung_box : (n_u,) ndarray
-        The Ljung-Box statistic of each residual divided by its threshold (< 1: white); NaN
-        for inputs without a reconstruction.
+    colour : (n_u,) ndarray
+        The fraction of each residual's variance predicted by its own past (:func:`colour`;
+        white below :data:`MAX_COLOUR`); NaN for inputs without a reconstruction.
     explained : (n_u,) ndarray
         The F statistic of each reconstruction divided by its threshold (> 1: the snapshots
         resolve the input); NaN for inputs without a reconstruction.
@@ -84,7 +92,7 @@ class SensorNoise:
 
     clean: np.ndarray
     variance: np.ndarray
-    ljung_box: np.ndarray
+    colour: np.ndarray
     explained: np.ndarray
 
     @property
@@ -93,22 +101,23 @@ class SensorNoise:
         return self.variance > 0
 
 
-def ljung_box_ratio(r: np.ndarray, n_lags: int = WHITENESS_LAGS, level: float = WHITENESS_LEVEL) -> float:
-    """Q / chi2_{n_lags}(1 - level) for the residual r, Q = N (N + 2) sum_k rho_k^2 / (N - k), k = 1..n_lags."""
+def colour(r: np.ndarray, n_lags: int = COLOUR_LAGS) -> float:
+    """The fraction of var(r) predicted by its own past: R^2 of the least-squares AR(n_lags) fit of r."""
     r = np.asarray(r, float) - np.mean(r)
     N = r.size
-    if N <= 2 * n_lags:
-        raise ValueError(f"the whiteness test needs more than {2 * n_lags} samples, received {N}")
-    r0 = float(r @ r)
-    if r0 <= 0.0:
-        return float("inf")
-    k = np.arange(1, n_lags + 1)
-    rho = np.array([r[:-j] @ r[j:] for j in k]) / r0
-    Q = N * (N + 2) * float(np.sum(rho**2 / (N - k)))
-    return Q / float(stats.chi2.ppf(1.0 - level, n_lags))
+    if N <= 4 * n_lags:
+        raise ValueError(f"the whiteness measure needs more than {4 * n_lags} samples, received {N}")
+    X = sliding_window_view(r[:-1], n_lags)[:, ::-1]
+    target = r[n_lags:]
+    total = float(target @ target)
+    if total <= 0.0:
+        return 1.0
+    coef = np.linalg.lstsq(X, target, rcond=None)[0]
+    res = target - X @ coef
+    return max(0.0, 1.0 - float(res @ res) / total)
 
 
-def explained_ratio(u: np.ndarray, r: np.ndarray, n_parameters: int, level: float = WHITENESS_LEVEL) -> float:
+def explained_ratio(u: np.ndarray, r: np.ndarray, n_parameters: int, level: float = TEST_LEVEL) -> float:
     """F / F_{q, N-q-1}(1 - level) of the reconstruction u - r of u by q = ``n_parameters`` regressors.
 
     F = (R^2 / q) / ((1 - R^2) / (N - q - 1)), R^2 = 1 - var(r) / var(u): above 1, the
@@ -158,15 +167,15 @@ def sensor_noise(u: np.ndarray, y: np.ndarray, C_sensors: np.ndarray | None, how
                          f"{(u.shape[0], y.shape[0])}")
     clean = np.array(u, dtype=float, copy=True)
     variance = np.zeros(u.shape[0])
-    ratio, explained = np.full(u.shape[0], np.nan), np.full(u.shape[0], np.nan)
+    col, explained = np.full(u.shape[0], np.nan), np.full(u.shape[0], np.nan)
     for i, row in enumerate(C_sensors):
         if not np.all(np.isfinite(row)):
             continue
         rec = row @ y
         r = u[i] - rec
-        ratio[i] = ljung_box_ratio(r)
+        col[i] = colour(r)
         explained[i] = explained_ratio(u[i], r, y.shape[0])
-        if how == "white" or (ratio[i] < 1.0 and explained[i] > 1.0):
+        if how == "white" or (col[i] < MAX_COLOUR and explained[i] > 1.0):
             clean[i] = rec
             variance[i] = float(np.mean((r - r.mean()) ** 2))
-    return SensorNoise(clean, variance, ratio, explained)
+    return SensorNoise(clean, variance, col, explained)

@@ -108,14 +108,18 @@ class Estimate:
     impulse: np.ndarray | None = None
 
 
-def identify_multi_input(cfg: Any, plan: Any, U: np.ndarray, Y: np.ndarray) -> obs.Observer:
+def identify_multi_input(cfg: Any, plan: Any, U: np.ndarray, Y: np.ndarray,
+                         C_exact: np.ndarray | None = None) -> obs.Observer:
     """The identified observer (4.3) with several sensors as inputs, U (m, n_snap) and Y (k, n_snap).
 
     Identified by :func:`dynobs.ident.identify` with ``ident.*`` (every method takes several
-    inputs; the horizons follow :func:`dynobs.ident.plan_horizons`).
+    inputs; the horizons follow :func:`dynobs.ident.plan_horizons`). ``C_exact`` (m, k): the
+    sensors' functionals on the modes (4.5), a NaN row where unknown, for the reconstruction of
+    each sensor by the sensor noise model (else C~ of 4.6).
     """
-    C_w = obs.c_least_squares(U, Y)  # Eq. (4.6), also each sensor's reconstruction for the noise model
-    model = ident_mod.identify(U, Y, plan.order, cfg.ident, C_w, C_w)  # several inputs, any method
+    C_w = obs.c_least_squares(U, Y)  # Eq. (4.6)
+    C_rec = C_w if C_exact is None else np.where(np.isfinite(C_exact), C_exact, C_w)
+    model = ident_mod.identify(U, Y, plan.order, cfg.ident, C_w, C_rec)  # several inputs, any method
     return obs.build_observer(model, U, Y)
 
 
@@ -127,7 +131,10 @@ def run_observer_estimator(d: CompareData, e: EstimatorConfig) -> Estimate:
     if names == ("s",):
         _, ob = identify_observer(d.cfg, d.plan, d.learn, d.pr)
     else:
-        ob = identify_multi_input(d.cfg, d.plan, d.sensors(names, "learn")[:, sec], d.pr.Y_learn[:, sec])
+        ops = d.learn.sensor_ops
+        C_exact = np.vstack([obs.c_exact(ops[n], d.pr.pod.modes) if n in ops else np.full((1, d.pr.pod.k), np.nan)
+                             for n in names])  # Eq. (4.5) where the sensor's functional is known
+        ob = identify_multi_input(d.cfg, d.plan, d.sensors(names, "learn")[:, sec], d.pr.Y_learn[:, sec], C_exact)
     t1 = time.perf_counter()
     Ye = obs.run_observer(ob.A_s, ob.L, d.sensors(names)[:, d.n0 :])  # Eq. (4.3) from Y_e = 0
     k, m = ob.L.shape

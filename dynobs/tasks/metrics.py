@@ -79,7 +79,7 @@ def spec(always: Iterable[str], optional: Iterable[str] = (), patterns: Iterable
 
 #: written by the identification (:func:`dynobs.ident.identify`), under ``model.info``, by method and criterion
 IDENT_INFO = ("fpe_relative", "hq_relative", "bic_relative", "max_rho_w", "n_flow_poles_mirrored",
-              "n_output_sv_floored", "rho_A_w_uncorrected", "ridge_chosen", "noise_whiteness", "noise_explained",
+              "n_output_sv_floored", "rho_A_w_uncorrected", "ridge_chosen", "noise_colour", "noise_explained",
               "noise_modelled", "cv_relative",
               "sensor_noise_estimated")
 #: the hyperparameters of a kernel prior (``ident.regularization``), ``prior_<name>``
