@@ -33,7 +33,10 @@ state-space form, x(n+1) = A x(n) + B_w w(n), s(n) = C_s x(n) + g(n):
   best possible estimate imperfect (Kalman FIT_E ~ 91%, as in the issue);
 * the sensor s is a Gaussian average at branch I; the snapshots are the cells of
   the window [30, 430], so the sensor-to-downstream delay is 405 samples (the
-  paper: ~400 samples from x = 200 to 950).
+  paper: ~400 samples from x = 200 to 950). The sensor lies outside that window,
+  so the sensor noise model (:mod:`dynobs.ident.noise`) does not apply and the
+  default fits s as measured; ``--sensor-in-window G`` starts the window at
+  x = 20, where the snapshots resolve the sensor, with G / var(s) = G.
 
 Its POD spectrum behaves like the paper's Fig. 5(a): three decades in the first 30
 modes, lambda_90/lambda_1 ~ 2e-6, still 10^7 above round-off; the first 10 modes
@@ -222,11 +225,10 @@ def run_dynobs(u, y, order, opts):
 
     opts = dict(opts)
     flow = opts.pop("flow", True)
-    sensors = opts.pop("sensors", False)
     cfg = ident.IdentConfig(**opts)
     C_w = c_least_squares(u[0], y) if flow else None  # Eq. (4.6)
-    # the sensor's reconstruction for the white-noise model (dynobs.ident.noise)
-    model = ident.identify(u, y, order, cfg, C_w, c_least_squares(u[0], y) if sensors else None)
+    # the sensor's reconstruction by (4.6), as the pipeline hands it over for the sensor noise model
+    model = ident.identify(u, y, order, cfg, C_w, c_least_squares(u[0], y))
     A_s, L = observer_from_model(model)
     return A_s, L, {"p": int(model.past_horizon), "f": int(model.future_horizon), "criterion": model.horizon_criterion}
 
@@ -383,6 +385,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="independent realisations for the FIT statistics")
     ap.add_argument("--profile", action="store_true", help="also profile the steps of dynobs.ident.identify_markov")
     ap.add_argument("--skip", default="", help="comma-separated methods to skip (dynobs,sippy,nfoursid)")
+    ap.add_argument("--sensor-in-window", type=float, metavar="G", default=None,
+                    help="the snapshot window from x = 20, which holds the sensor (x = 25), and sensor noise "
+                         "G / var(s) = G: where the default's sensor noise model applies")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     ap.add_argument("--data", nargs="*", help=argparse.SUPPRESS)
     ap.add_argument("--opts", default="{}", help=argparse.SUPPRESS)
@@ -397,6 +402,10 @@ def main() -> None:
     load0 = os.getloadavg()
     base = QUICK if a.quick else FULL
     tag = "quick" if a.quick else "full"
+    if a.sensor_in_window is not None:
+        base = dataclasses.replace(base, amp=dataclasses.replace(base.amp, window=(20.0, base.amp.window[1]),
+                                                                 g_rel=a.sensor_in_window))
+        tag += f"_inwindow_{a.sensor_in_window:g}"
     skip = {s for s in a.skip.split(",") if s}
     cm.OUT.mkdir(parents=True, exist_ok=True)
     paths, fits_k, rho_k, t_k = [], [], [], None
@@ -423,14 +432,13 @@ def main() -> None:
     runs = []
     if "dynobs" not in skip:
         runs += [
-            ("dynobs", {}, "defaults: markov, P by HQ, stable A and A~_w"),
+            ("dynobs", {}, "defaults: markov, P by HQ (CV if s noise is modelled), stable A, A~_w"),
             ("dynobs", {"horizon_criterion": "fpe"}, "markov, P by FPE (before)"),
             ("dynobs", {"horizon_criterion": "bic"}, "markov, P by BIC"),
             ("dynobs", {"regularization": "ml"}, "markov, P and ridge by marginal likelihood"),
             ("dynobs", {"regularization": "tc"}, "markov, TC kernel by marginal likelihood"),
             ("dynobs", {"flow": False}, "markov, A~_w left alone"),
-            ("dynobs", {"sensors": True, "noise_model": "white"},
-             "markov, white-noise model forced, P by CV (timing: s lies outside this window)"),
+            ("dynobs", {"noise_model": "none"}, "markov, s as measured (no sensor noise model)"),
             ("dynobs", {"method": "subspace", "stabilize": "reflect"}, "subspace PI-MOESP p=delay f=5, reflect (before)"),
             ("dynobs", {"method": "subspace"}, "subspace PI-MOESP p=delay f=5, no reflection"),
         ]
