@@ -122,12 +122,15 @@ def _q_study(rec: RunRecording, res: CompareResult) -> rrb.View | None:
 
 #: columns of the comparison table, a few per table so that a narrow column shows them all
 TABLE_GROUPS = (("FITs (%)", ("estimator", "fit_energy", "fit_y1", "fit_y10", "fit_y20", "fit_cp")),
+                ("mean-square FIT and each observer's oracle (%)",
+                 ("estimator", "fit_mse", "fit_mse_oracle", "fit_energy_oracle")),
                 ("what each uses", ("estimator", "kind", "layout", "n_sensors", "q", "n_parameters")),
                 ("transient and cost", ("estimator", "t_trans", "seconds_fit", "seconds_run")),
                 ("models", ("estimator", "rho_A_s", "rho_A_w", "growth_rate", "galerkin_k")))
 HEADERS = {"fit_energy": "E", "fit_y1": "y₁", "fit_y10": "y₁₀", "fit_y20": "y₂₀", "fit_cp": "c_p",
            "n_sensors": "sensors", "n_parameters": "parameters", "seconds_fit": "fit (s)", "seconds_run": "run (s)",
-           "rho_A_s": "ρ(Ã_s)", "rho_A_w": "ρ(Ã_w)", "growth_rate": "growth", "galerkin_k": "k"}
+           "fit_mse": "FIT_mse", "fit_mse_oracle": "oracle FIT_mse (a bound)",
+           "fit_energy_oracle": "oracle E (a reference)", "rho_A_s": "ρ(Ã_s)", "rho_A_w": "ρ(Ã_w)", "growth_rate": "growth", "galerkin_k": "k"}
 #: a curve whose |value| exceeds this many times the simulation's largest sets no y range: it is clipped
 CLIP_FACTOR = 3.0
 
