@@ -172,3 +172,16 @@ def test_multi_sensor_observer_reproduces_a_two_input_system_under_the_default_i
         Y_e[:, t + 1] = ob.A_s @ Y_e[:, t] + ob.L @ U[:, t]
     err = np.linalg.norm(Y_e[:, 200:] - Y[:, 200:]) / np.linalg.norm(Y[:, 200:])
     assert err < 1e-6, err
+
+
+def test_comparison_recording_table_shows_each_observers_oracle_beside_its_mean_square_fit():
+    from dynobs.tracking.recordings.compare import tables_markdown
+
+    rows = [{"estimator": "observer", "fit_energy": 98.4, "fit_mse": 99.92, "fit_mse_oracle": 99.98,
+             "fit_energy_oracle": 99.3},
+            {"estimator": "lse_s", "fit_energy": -125.1, "fit_mse": -0.26, "fit_mse_oracle": None,
+             "fit_energy_oracle": None}]
+    md = tables_markdown(rows)
+    block = md.split("#### mean-square FIT and each observer's oracle (%)")[1].split("####")[0]
+    assert "| estimator | FIT_mse | oracle FIT_mse (a bound) | oracle E (a reference) |" in block
+    assert "| observer | 99.92 | 99.98 | 99.3 |" in block and "| lse_s | -0.26 |  |  |" in block
