@@ -138,7 +138,7 @@ def add_input_noise(G: np.ndarray, variance: np.ndarray | None, M: int) -> np.nd
 
 
 def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: float,
-                criterion: str = "fpe", noise_variance: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+                criterion: str = "fpe") -> tuple[int, np.ndarray]:
     """Past horizon minimising the final prediction error (or BIC) of the nested FIR fits.
 
     Parameters
@@ -156,11 +156,6 @@ def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: flo
         Wiener filter of a noisy sensor is long), and FPE's minimum on that nearly flat tail
         lands far past the delay (P = 552-666 against 460 on the paper's flow at
         G/var(s) = 0.01); BIC stops at the delay.
-    noise_variance : (n_u,) ndarray, optional
-        White noise taken out of the inputs (:mod:`dynobs.ident.noise`): ``u`` is then the
-        clean inputs and the Gram matrix holds the noise at its expected value, so RSS is the
-        residual the fit would leave on the noisy inputs.
-
     Returns
     -------
     P : int
@@ -178,7 +173,7 @@ def fpe_horizon(u: np.ndarray, y: np.ndarray, P_min: int, P_max: int, ridge: flo
         raise ValueError(f"fpe_horizon needs 1 <= P_min={P_min} <= P_max={P_max} < N={N}")
     Yr = y[:, P_max:]
     M = Yr.shape[1]
-    L = _regularised_cholesky(add_input_noise(inputs_gram(u, P_max, P_max), noise_variance, M), ridge)
+    L = _regularised_cholesky(inputs_gram(u, P_max, P_max), ridge)
     z = sla.solve_triangular(L, lagged_inputs(u, P_max, P_max) @ Yr.T, lower=True, check_finite=False)
     total = float(np.sum(Yr**2))
     rss = np.maximum(total - np.cumsum(np.sum(z**2, axis=1)), 0.0)[n_u - 1 :: n_u]  # whole lags

@@ -64,6 +64,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import stats
 
 from .config import NOISE_MODELS
+
 #: order of the autoregression that measures how coloured a residual is
 COLOUR_LAGS = 20
 #: largest fraction of a residual's variance its past may predict for it to count as white noise
