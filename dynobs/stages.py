@@ -73,11 +73,18 @@ def solver_key(cfg: RunConfig, seed: int, n_time: int) -> dict[str, Any]:
     The sensor-noise keys are left out: datasets are simulated noise-free and the noise is
     added when they are loaded (:func:`add_sensor_noise`), so that every noise level shares
     one dataset. ``G = 0`` stands in their place so that datasets cached before the sensor
-    noise moved out of the simulation keep their content ids.
+    noise moved out of the simulation keep their content ids. A source's ``runtime_keys`` (how
+    fast, not what, it simulates) are left out too, and its ``data_version`` (the arithmetic its
+    data come from) is part of the key where it declares one.
     """
-    solver = {k: v for k, v in dataclasses.asdict(cfg.solver).items() if k not in SENSOR_NOISE_KEYS}
+    source = get_source(cfg.solver.name)
+    skip = SENSOR_NOISE_KEYS + tuple(getattr(source, "runtime_keys", ()))
+    solver = {k: v for k, v in dataclasses.asdict(cfg.solver).items() if k not in skip}
     solver["G"] = 0.0
-    return {"solver": solver, "seed": int(seed), "n_time": int(n_time)}
+    key = {"solver": solver, "seed": int(seed), "n_time": int(n_time)}
+    if getattr(source, "data_version", None) is not None:
+        key["data_version"] = int(source.data_version)
+    return key
 
 
 def get_datasets(cfg: RunConfig, plan: Plan, cache_root: Path) -> tuple[Dataset, Dataset]:

@@ -13,7 +13,8 @@ Hydra composed for the job; elsewhere (or with ``DYNOBS_JOB_START=spawn``) a new
 interpreter running ``python -m dynobs.run <its overrides> hydra.run.dir=<job dir>``, the
 command ``--resume`` also runs. A job that dies (the OOM killer, a segfault) takes only
 itself down, never the launcher's worker nor the other jobs; the child ends with its
-parent (Linux ``PR_SET_PDEATHSIG``), so a killed sweep leaves no orphan computing.
+parent (Linux ``PR_SET_PDEATHSIG``), so a killed sweep leaves no orphan computing. A job's
+solves use one thread (``DYNOBS_THREADS=1`` unless set): the launcher already runs a job per core.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ RECORD = "sweep.json"
 CHILD_ENV = "DYNOBS_SWEEP_JOB"
 #: how a job's process starts: ``fork`` (Linux default: a fork of the worker) or ``spawn`` (a new interpreter)
 START_ENV = "DYNOBS_JOB_START"
+#: threads of a job's solves (``solver.threads=0``): one, since the launcher runs a job per core; kept if set
+THREADS_ENV = "DYNOBS_THREADS"
 #: Hydra overrides that belong to the sweep, not to one job's run
 _SWEEP_ONLY = ("hydra.launcher", "hydra/launcher", "hydra.sweep", "hydra.sweeper", "hydra/sweeper", "hydra.mode",
                "hydra.run.dir", "hydra.job.num", "hydra.job.id", "hydra.output_subdir")
@@ -156,7 +159,7 @@ def run_job_process(cmd: list[str], *, cwd: str | Path | None, num: int, n_plann
     fork = os.environ.get(START_ENV, "fork" if sys.platform.startswith("linux") else "spawn") == "fork"
     if fork and cmd[1:3] == ["-m", "dynobs.run"]:
         return _run_forked(cmd[3:], cwd=cwd, job=f"{num}/{n_planned}", run_composed=run_composed)
-    env = {**os.environ, CHILD_ENV: f"{num}/{n_planned}"}
+    env = {THREADS_ENV: "1", **os.environ, CHILD_ENV: f"{num}/{n_planned}"}
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, preexec_fn=die_with_parent)  # noqa: PLW1509
     try:
         return proc.wait()
@@ -194,6 +197,7 @@ def _run_forked(args: list[str], *, cwd: str | Path | None, job: str,
         try:
             die_with_parent()
             os.environ[CHILD_ENV] = job
+            os.environ.setdefault(THREADS_ENV, "1")
             if cwd is not None:
                 os.chdir(cwd)
             signal.signal(signal.SIGTERM, signal.SIG_DFL)

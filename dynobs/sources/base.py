@@ -47,6 +47,10 @@ The optional capabilities and the functions they stand for:
                     closed (that needs ``actuator``)
 ==================  ====================================================================
 
+A source may also declare ``data_version`` (an int: the arithmetic its simulated data come from,
+part of every dataset's cache key, raised when a change of the solver changes their bits) and
+``runtime_keys`` (config keys that change how fast, not what, it simulates: left out of the keys).
+
 A capability may depend on the data a config points to (a file holds an actuator signal
 or not): such a source defines ``capabilities_of(cfg)`` -> frozenset, the capabilities of
 that config, which :func:`provides` and :func:`require` consult when given the config.

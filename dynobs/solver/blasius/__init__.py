@@ -47,10 +47,15 @@ from .stepper import BlockTridiagLU, CrankNicolson
 capabilities = frozenset({"simulate", "noise_response", "actuator", "closed_loop", "full_state"})
 #: the flow of [1]: its runs are compared with the published numbers
 paper_flow = True
+#: the arithmetic of its data (in every dataset's cache key): 2 since the two-sided factorisation of
+#: the stepper, whose data differ from the one-sided one's by round-off
+data_version = 2
+#: config keys that change how fast, not what, it simulates (left out of the cache keys)
+runtime_keys = ("threads", "checkpoint_seconds")
 
 __all__ = [
     "GRID_PRESETS", "Config", "input_sensor_x", "resolve_grid", "validate", "signal_names", "snapshot_x_range", "sensor_words",
-    "capabilities", "paper_flow", "full_system", "BlasiusSystem", "build_system",
+    "capabilities", "paper_flow", "data_version", "runtime_keys", "full_system", "BlasiusSystem", "build_system",
     "ImpulseResponse", "actuator_response", "draw_noise", "impulse_response", "noise_response", "simulate",
     "simulate_closed_loop", "impulse_response_state",
     "BlockTridiagLU", "CrankNicolson",

@@ -169,6 +169,10 @@ class Config:
         Simulate from rest at t = -t_spinup instead of t = 0 (0: from rest at t = 0).
     checkpoint_seconds : float
         Wall-clock interval between checkpoints of a long run.
+    threads : int
+        Threads of each Crank--Nicolson solve: 1, 2 or 0 (two where the process may use two
+        cores, unless ``DYNOBS_THREADS`` says otherwise; a sweep's jobs use one). The results
+        are bitwise the same.
     impulse_cache : str
         ``"auto"``: cache the impulse response next to the dataset (reused by later
         runs with the same grid); ``""``: no cache; otherwise a directory.
@@ -201,6 +205,7 @@ class Config:
     method: str = "impulse"
     t_spinup: float = 0.0
     checkpoint_seconds: float = 60.0
+    threads: int = 0
     impulse_cache: str = "auto"
 
 
@@ -287,6 +292,8 @@ def validate(cfg: Config) -> None:
         raise ValueError(f"solver.sensor_noise_seed={cfg.sensor_noise_seed} must be an integer in [0, 2**63)")
     if cfg.t_spinup < 0:
         raise ValueError(f"solver.t_spinup={cfg.t_spinup} must be >= 0")
+    if cfg.threads not in (0, 1, 2):
+        raise ValueError(f"solver.threads={cfg.threads!r} must be 0 (as the cores allow), 1 or 2")
     if cfg.method not in METHODS:
         raise ValueError(f"solver.method={cfg.method!r} is unknown; choose one of {list(METHODS)}")
     g = resolve_grid(cfg)

@@ -13,6 +13,7 @@ Huang & Sloan, SIAM J. Sci. Comput. 15 (1994) (clamped basis).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,8 +55,14 @@ def central_stencils() -> dict[str, NDArray]:
     """Offset weights (index o <-> offset o-4) of the sixth-order central differences.
 
     Returns a dict with ``d1..d4`` (unit spacing) and the compact ``delta2``,
-    ``delta6``, ``delta8`` (delta8 = delta6 * delta2) used by the hyperviscosity.
+    ``delta6``, ``delta8`` (delta8 = delta6 * delta2) used by the hyperviscosity
+    (computed once; the arrays are read-only).
     """
+    return dict(_central_stencils())
+
+
+@functools.lru_cache(maxsize=1)
+def _central_stencils() -> dict[str, NDArray]:
     out = {}
     for k, p in ((1, 3), (2, 3), (3, 4), (4, 4)):
         w = fd_weights(0.0, np.arange(-p, p + 1), k)[k]
@@ -68,6 +75,8 @@ def central_stencils() -> dict[str, NDArray]:
     d6[1:8] = [1.0, -6.0, 15.0, -20.0, 15.0, -6.0, 1.0]
     out["delta2"], out["delta6"] = d2c, d6
     out["delta8"] = np.convolve(d6[1:8], [1.0, -2.0, 1.0])
+    for a in out.values():
+        a.setflags(write=False)
     return out
 
 
@@ -203,7 +212,10 @@ def _apply_kron(psi: NDArray, nx: int, ny: int, wx: NDArray, Dy: NDArray, scale:
     """scale * (Dx (x) I + I (x) Dy) psi with Dx the banded Toeplitz stencil ``wx``."""
     shape = psi.shape
     P = psi.reshape(nx, ny, -1)
-    out = np.einsum("ij,xjk->xik", Dy, P)
+    if P.shape[2] == 1:  # one vector: a single matrix product (einsum would loop over x)
+        out = np.dot(P[:, :, 0], Dy.T)[:, :, None]
+    else:
+        out = np.einsum("ij,xjk->xik", Dy, P)
     for o in range(9):
         w = wx[o]
         if w == 0:
