@@ -136,3 +136,18 @@ def test_a_dead_fork_is_an_error_naming_the_way_out():
     lu._partner.proc.join()
     with pytest.raises(RuntimeError, match="solver.threads=1"):
         lu.solve(rhs)
+
+
+def test_dynobs_asks_for_one_blas_thread_unless_told_otherwise():
+    """Imported first (as ``python -m dynobs.run`` is), dynobs sets one BLAS thread per process as the
+    default: a second BLAS thread in the matrix products of each step competes with the solve's fork."""
+    import os
+    import subprocess
+
+    code = "import dynobs, os; print(os.environ['OPENBLAS_NUM_THREADS'], os.environ['OMP_NUM_THREADS'])"
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["1", "1"]
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OPENBLAS_NUM_THREADS": "2"},
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["2", "1"]

@@ -571,3 +571,18 @@ def test_the_comparison_tabs_show_every_estimator_with_the_observer_and_a_legend
         assert list(tabs) == ["Fig. 13", "other estimators"]
     else:
         assert list(tabs) == ["Fig. 13", "Fig. 14", "Fig. 15", "LSE", "observers", "Kalman"]
+
+
+def test_figure_10_saturation_and_a_sweep_whose_jobs_all_failed():
+    """The saturation point is the smallest N_snap within one point of the best mean FIT; a sweep
+    with no job that finished (its summary holds counts only) gives no number, not an error."""
+    from dynobs.tracking.report import sweep_numbers
+    from dynobs.tracking.tables import saturation
+
+    ok = pd.DataFrame({"ident.n_snap": [750, 1000, 2000, 4000], "n_ok": [2, 2, 2, 2],
+                       "fit_energy_mean": [-100.0, 96.9, 98.0, 98.4]})
+    assert saturation(ok, "ident.n_snap") == 2000
+    assert sweep_numbers(ok, "ident.n_snap", "here") == {"nsnap_saturation": (2000.0, "here")}
+    failed = pd.DataFrame({"ident.n_snap": [750, 1000], "n_jobs": [10, 10], "n_ok": [0, 0], "n_failed": [10, 10]})
+    assert saturation(failed, "ident.n_snap") is None
+    assert sweep_numbers(failed, "ident.n_snap", "here") == {}

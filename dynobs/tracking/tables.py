@@ -355,7 +355,10 @@ def summarize(df: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
 
 
 def saturation(summary: pd.DataFrame, key: str, tol: float = 1.0) -> float | None:
-    """Smallest value of ``key`` whose mean FIT is within ``tol`` points of the best mean."""
+    """Smallest value of ``key`` whose mean FIT is within ``tol`` points of the best mean (None when
+    no job of the sweep gave one)."""
+    if "fit_energy_mean" not in summary:  # every job failed
+        return None
     s = summary.dropna(subset=["fit_energy_mean"]).sort_values(key)
     if s.empty:
         return None

@@ -18,10 +18,10 @@ Layout
                :func:`noise_response`
 ``loops``      :func:`simulate_closed_loop` and :func:`actuator_response` (§6)
 
-Grid presets (measured on the 2-core Xeon of this project; see benchmarks/bench_solver.py)
------------------------------------------------------------------------------------------
-``quick``  dx = 2, ny = 60, dt = 1 (31,842 unknowns): learning + testing data ~1.5 min
-``paper``  dx = 1, ny = 60, dt = 0.5 (63,742 unknowns): learning + testing data ~6 min
+Grid presets (measured on a 2-core AMD EPYC VM; see benchmarks/bench_solver.py)
+-------------------------------------------------------------------------------
+``quick``  dx = 2, ny = 60, dt = 1 (31,842 unknowns): learning + testing data ~1.1 min
+``paper``  dx = 1, ny = 60, dt = 0.5 (63,742 unknowns): learning + testing data ~3.3 min
 ``fine``   dx = 0.5, ny = 80, dt = 0.25 (verification only)
 ``tiny``   dx = 10, ny = 16 (tests only; not resolved)
 
