@@ -109,6 +109,13 @@ def test_a_sweep_job_solves_on_one_thread(monkeypatch, tmp_path):
     monkeypatch.delenv("DYNOBS_THREADS", raising=False)
     check = "import os, sys; sys.exit(0 if os.environ.get('DYNOBS_THREADS') == '1' else 3)"
     assert run_job_process([sys.executable, "-c", check], cwd=tmp_path, num=0, n_planned=1) == 0  # a new interpreter
+    if sys.platform.startswith("linux"):  # a fork of the launcher's worker
+        def job() -> None:
+            import os
+            sys.exit(0 if os.environ.get("DYNOBS_THREADS") == "1" else 3)
+
+        assert run_job_process([sys.executable, "-m", "dynobs.run"], cwd=tmp_path, num=0, n_planned=1,
+                               run_composed=job) == 0
     monkeypatch.setenv("DYNOBS_THREADS", "2")  # unless told otherwise
     assert run_job_process([sys.executable, "-c", check], cwd=tmp_path, num=0, n_planned=1) == 3
 

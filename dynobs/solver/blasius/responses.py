@@ -43,7 +43,7 @@ log = logging.getLogger(__name__)
 _NON_SYSTEM_KEYS = ("W", "sensor_noise", "sensor_noise_seed", "method", "t_spinup", "checkpoint_seconds", "threads",
                     "impulse_cache", "name")
 #: 2: stepped with the two-sided factorisation of :class:`~.stepper.BlockTridiagLU` (1: one-sided; the
-#: responses differ by round-off, 1e-14 of their size)
+#: responses differ by round-off, ~1e-13 of their size)
 IMPULSE_FORMAT = 2
 TAIL_WARN = 1e-4  # relative truncation of the impulse response tolerated silently
 #: the responses one stepping gives: w and u on the snapshot window and at the sensors, w's full state
