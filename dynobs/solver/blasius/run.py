@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -54,7 +53,7 @@ from .config import Config, config_dict, signal_names, validate
 from .operators import BlasiusSystem, build_system
 from .responses import ImpulseResponse, _load_checkpoint, impulse_response, system_key
 from .responses import impulse_cache_dir as _impulse_cache_dir
-from .stepper import CrankNicolson
+from .stepper import CrankNicolson, available_cores
 
 log = logging.getLogger(__name__)
 
@@ -206,7 +205,7 @@ def _sha(*arrays: NDArray) -> str:
 def fft_workers() -> int:
     """Threads of the FFT convolutions: the cores this process may use. Each column's transform
     is computed alone whatever the threads, so the datasets are bitwise the same for any count."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return available_cores()
 
 
 def _fft_conv(h: NDArray, wf: NDArray, nfft: int, n_spin: int, n_time: int, workers: int = 1) -> NDArray:

@@ -144,7 +144,6 @@ class BlockTridiagLU:
         P = -(-nx // g)
         B = g * b
         self.n, self.n_pad, self.P, self.B = nx * b, P * B, P, B
-        self.threads = threads
         #: whether the two halves run at once (two threads asked for and a factor worth it)
         self.parallel = threads == 2 and 3 * P * B * B * blocks.itemsize >= self.min_parallel_bytes
         self._pool: ThreadPoolExecutor | None = None
@@ -420,11 +419,12 @@ def resolve_threads(threads: int) -> int:
         if n not in (1, 2):
             raise ValueError(f"DYNOBS_THREADS={env!r} must be 1 or 2")
         return n
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return 2 if cores >= 2 else 1
+    return 2 if available_cores() >= 2 else 1
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity where the platform tells it)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 class CrankNicolson:
